@@ -139,7 +139,12 @@ def cmd_train(args) -> int:
     recipe = load_recipe(args.config, **over)
     out = Path(args.out or f"runs/{recipe['model']['name']}")
     rep = train(recipe, out, resume=args.resume)
-    print(f"best validation macro-F1 {rep.get('macro_f1', float('nan')):.2f}; weights {out / 'best.pt'}")
+    from .distributed import shutdown, world
+
+    lead = world()[0] == 0
+    shutdown()
+    if lead:
+        print(f"best validation macro-F1 {rep.get('macro_f1', float('nan')):.2f}; weights {out / 'best.pt'}")
     return 0
 
 
@@ -147,7 +152,7 @@ def cmd_evaluate(args) -> int:
     from .evaluate import evaluate
     from .metrics import plot_confusion
 
-    rep = evaluate(args.weights, args.data, args.split)
+    rep = evaluate(args.weights, args.data, args.split, stride_frames=args.stride_frames)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(rep, indent=1))
@@ -238,7 +243,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "resumable run directory: config.json, metrics.jsonl, best.pt, last.pt.",
         epilog="examples:\n  robhar train --config cfg/train/mmactivity.toml --out runs/lpn\n"
                "  robhar train --config cfg/train/mmactivity.toml --model lpn-gru --epochs 20 --out runs/gru\n"
-               "  robhar train --config cfg/train/mmactivity.toml --out runs/lpn --resume")
+               "  robhar train --config cfg/train/mmactivity.toml --out runs/lpn --resume\n"
+               "  # data-parallel, 2 processes on this machine (gloo on CPU, nccl on GPUs); the same\n"
+               "  # result as one process for the same global batch_size:\n"
+               "  torchrun --standalone --nproc_per_node 2 -m robhar.cli train --config cfg/train/mmactivity.toml")
     tr.add_argument("--config", default=None, help="TOML recipe (default: the built-in one)")
     tr.add_argument("--model", help="lpn-bililstm, lpn-gru, td-cnn-bilstm or td-cnn-mlp")
     tr.add_argument("--out", help="run directory (default runs/MODEL)")
@@ -256,6 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--weights", required=True, help="checkpoint (best.pt) or a shipped model name")
     ev.add_argument("--data", default=None, help="MMActivity root (default $ROBHAR_SHARED/data/mmactivity)")
     ev.add_argument("--split", default="Test", choices=["Train", "Test"])
+    ev.add_argument("--stride-frames", type=int, default=None,
+                    help="window stride in frames (default: the model's training stride)")
     ev.add_argument("--json", help="write the report here")
     ev.add_argument("--confusion", help="write the confusion matrix PNG here")
     ev.set_defaults(func=cmd_evaluate)

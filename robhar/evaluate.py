@@ -28,12 +28,14 @@ def resolve_weights(w) -> Path:
     raise FileNotFoundError(f"no weights {w!r}: not a file, and the shipped models are {names or 'none yet'}")
 
 
-def evaluate(weights, root=None, split: str = "Test") -> dict:
-    """The classification report of a checkpoint on an MMActivity split."""
+def evaluate(weights, root=None, split: str = "Test", stride_frames: int | None = None) -> dict:
+    """The classification report of a checkpoint on an MMActivity split (windows every
+    ``stride_frames``, default the stride the model was trained with)."""
     model, meta = load_checkpoint(resolve_weights(weights))
     ds = MMActivity(root, near_field_m=meta["recipe"]["data"].get("near_field_m"))
     ws = build_windows(ds.load_split(split), classes=meta["classes"], window_s=meta["window_s"],
-                       stride_frames=meta["stride_frames"], size=meta["align"], features=meta["features"], seed=0)
+                       stride_frames=stride_frames or meta["stride_frames"], size=meta["align"],
+                       features=meta["features"], seed=0)
     probs = predict_windows(model, ws, meta["model"])
     rep = classification_report(ws.label, probs.argmax(1), meta["classes"])
     rep.update({"split": split, "windows": len(ws), "model": meta["model"], "n_parameters": meta["n_parameters"]})

@@ -21,6 +21,7 @@ import tomllib
 import torch
 from torch import nn
 
+from . import distributed as dd
 from .data import FEATURE_SETS, MMACTIVITY_CLASSES, MMActivity, SPCAConfig, build_windows, spca, voxelize
 from .metrics import classification_report
 from .models import VOXEL_MODELS, build_model, parameter_count
@@ -122,14 +123,23 @@ def _lr(epoch_f: float, base: float, warmup: float, total: int) -> float:
 
 
 def train(recipe: dict, out_dir, *, progress: bool = True, resume: bool = False, data=None) -> dict:
-    """Train per the recipe into ``out_dir``; returns the best validation report."""
+    """Train per the recipe into ``out_dir``; returns the best validation report.
+
+    Under ``torchrun`` (``WORLD_SIZE`` > 1) every process takes its slice of each
+    global batch of ``batch_size`` and rank 0 writes the run directory; see
+    :mod:`robhar.distributed` for why the result is the one-process result.
+    """
     from tqdm import tqdm
 
+    rank, size = dd.init_from_env()
+    lead = rank == 0
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    if lead:
+        out.mkdir(parents=True, exist_ok=True)
     t = recipe["train"]
+    progress = progress and lead
     torch.manual_seed(t["seed"])
-    torch.set_num_threads(int(t.get("threads", 2)))
+    torch.set_num_threads(max(1, int(t.get("threads", 2)) // size))
     rng = np.random.default_rng(t["seed"])
     tr, va = data if data is not None else prepare_data(recipe)
     name = recipe["model"]["name"]
@@ -140,11 +150,15 @@ def train(recipe: dict, out_dir, *, progress: bool = True, resume: bool = False,
     else:
         params.pop("in_features", None)
     model = build_model(name, **params)
+    net = model
+    if size > 1:
+        dd.convert_batchnorm(model)
+        net = torch.nn.parallel.DistributedDataParallel(model)
     opt = torch.optim.AdamW(model.parameters(), lr=t["lr"], weight_decay=t["weight_decay"])
     counts = np.bincount(tr.label, minlength=len(tr.classes)).astype(float)
     weight = torch.tensor(counts.sum() / (len(counts) * np.maximum(counts, 1)), dtype=torch.float32) \
         if t.get("class_weights", True) else None
-    loss_fn = nn.CrossEntropyLoss(weight=weight, label_smoothing=float(t.get("label_smoothing", 0.0)))
+    smoothing = float(t.get("label_smoothing", 0.0))
     sp = recipe["spca"]
     spca_cfg = SPCAConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in sp.items() if k != "enabled"}) \
         if sp.get("enabled", True) else None
@@ -161,9 +175,10 @@ def train(recipe: dict, out_dir, *, progress: bool = True, resume: bool = False,
         start_epoch, best_f1, stale = ck["epoch"] + 1, ck["best_f1"], ck["stale"]
         rng = ck["rng"]
         torch.set_rng_state(ck["torch_rng"])
-    else:
+    elif lead:
         (out / "metrics.jsonl").write_text("")
-    (out / "config.json").write_text(json.dumps(meta, indent=1, default=str))
+    if lead:
+        (out / "config.json").write_text(json.dumps(meta, indent=1, default=str))
     steps = max(1, math.ceil(len(tr) / t["batch_size"]))
     for epoch in range(start_epoch, t["epochs"]):
         t0 = time.time()
@@ -178,13 +193,25 @@ def train(recipe: dict, out_dir, *, progress: bool = True, resume: bool = False,
             for g in opt.param_groups:
                 g["lr"] = _lr(epoch + s / steps, t["lr"], t["warmup_epochs"], t["epochs"])
             idx = perm[s * t["batch_size"]:(s + 1) * t["batch_size"]]
-            x, m, y = _batch(tr, idx, name, spca_cfg, rng)
-            loss = loss_fn(model(x, m), y)
+            if len(idx) < size:
+                continue  # a last batch too small to give every process a window
+            part = dd.local_slice(len(idx), rank, size)
+            y_all = torch.from_numpy(tr.label[idx])
+            norm = float(weight[y_all].sum()) if weight is not None else float(len(idx))
+            if name in VOXEL_MODELS:  # no random draw: build this rank's part only
+                x, m, y = _batch(tr, idx[part], name, None, rng)
+            else:  # draw SPCA for the whole global batch (same rng on every rank), then slice
+                x, m, y = _batch(tr, idx, name, spca_cfg, rng)
+                x, m, y = x[part], m[part], y[part]
+            loss = dd.weighted_ce_sum(net(x, m), y, weight, smoothing, norm) * size  # DDP averages over ranks
             opt.zero_grad()
             loss.backward()
             nn.utils.clip_grad_norm_(model.parameters(), 5.0)
             opt.step()
-            total += float(loss.detach()) * len(idx)
+            batch_loss = loss.detach()
+            if size > 1:
+                torch.distributed.all_reduce(batch_loss)
+            total += float(batch_loss) / size * len(idx)
             n += len(idx)
             bar.set_postfix(loss=f"{total / n:.3f}")
         probs = predict_windows(model, va, name)
@@ -192,19 +219,23 @@ def train(recipe: dict, out_dir, *, progress: bool = True, resume: bool = False,
         row = {"epoch": epoch + 1, "train_loss": total / max(n, 1), "val_macro_f1": rep["macro_f1"],
                "val_accuracy": rep["micro_accuracy"], "val_mean_class_f1": rep["mean_class_f1"],
                "lr": opt.param_groups[0]["lr"], "seconds": time.time() - t0}
-        with open(out / "metrics.jsonl", "a") as f:
-            f.write(json.dumps(row) + "\n")
+        if lead:
+            with open(out / "metrics.jsonl", "a") as f:
+                f.write(json.dumps(row) + "\n")
         if progress:
             print(f"epoch {epoch + 1}: loss {row['train_loss']:.3f}, val macro-F1 {rep['macro_f1']:.2f}, "
                   f"accuracy {rep['micro_accuracy']:.2f} ({row['seconds']:.0f} s)")
         if rep["macro_f1"] > best_f1:
             best_f1, stale, best_report = rep["macro_f1"], 0, rep
-            torch.save({"state_dict": model.state_dict(), "meta": {**meta, "val": rep, "epoch": epoch + 1}},
-                       out / "best.pt")
+            if lead:
+                torch.save({"state_dict": model.state_dict(), "meta": {**meta, "val": rep, "epoch": epoch + 1}},
+                           out / "best.pt")
         else:
             stale += 1
-        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch, "best_f1": best_f1,
-                    "stale": stale, "rng": rng, "torch_rng": torch.get_rng_state()}, out / "last.pt")
+        if lead:
+            torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch,
+                        "best_f1": best_f1, "stale": stale, "rng": rng, "torch_rng": torch.get_rng_state()},
+                       out / "last.pt")
         if stale >= t["patience"]:
             break
     return best_report or {}
