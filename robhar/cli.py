@@ -195,6 +195,18 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_simulate_dataset(args) -> int:
+    from .simulate import MMACTIVITY_ACTIVITIES, PAPER_ACTIVITIES, simulate_dataset
+
+    acts = PAPER_ACTIVITIES if args.activities in (None, "paper") else (
+        MMACTIVITY_ACTIVITIES if args.activities == "mmactivity" else tuple(a.strip() for a in args.activities.split(",")))
+    n_cont = args.continuous if args.continuous is not None else 0
+    meta = simulate_dataset(args.cfg, args.out, scenes=args.scenes, activities=acts, continuous=n_cont,
+                            seed=args.seed, workers=args.workers, clutter=args.clutter, keep_cubes=args.keep_cubes)
+    print(f"wrote {meta['recordings']} recordings, {meta['frames']} frames, to {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     fmt = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(
@@ -203,7 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="examples:\n  robhar data stats\n  robhar data plot rec.npz --out fig.png\n"
                "  robhar train --config cfg/train/mmactivity.toml --out runs/lpn\n"
                "  robhar evaluate --weights mmactivity --split Test\n"
-               "  robhar predict rec.npz --weights mmactivity --out pred.csv\n\n"
+               "  robhar predict rec.npz --weights mmactivity --out pred.csv\n"
+               "  robhar simulate-dataset --cfg cfg/radar/robhar_3x4.cfg --scenes 40 --out sim/train\n\n"
                "run 'robhar COMMAND --help' for each command.")
     from . import __version__
 
@@ -283,6 +296,30 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--out", required=True, help="CSV: frame,time_s,label,p_<class>...")
     pr.set_defaults(func=cmd_predict)
 
+    sd = sub.add_parser(
+        "simulate-dataset", formatter_class=fmt, help="simulated people -> labelled point-cloud sequences",
+        description="Scripted people (articulated bodies of point scatterers) in a room, seen by the "
+                    "radar of CFG mounted 1.6 m high with 20 degrees pitch: IF samples through the chain "
+                    "into point-cloud sequences in the floor frame with per-frame labels. Discrete "
+                    "recordings go to OUT/discrete/<activity>/, continuous ones to OUT/continuous/.",
+        epilog="examples:\n  robhar simulate-dataset --cfg cfg/radar/robhar_3x4.cfg --scenes 40 --out sim/train\n"
+               "  robhar simulate-dataset --cfg cfg/radar/robhar_3x4.cfg --scenes 20 --seed 1 --out sim/test\n"
+               "  robhar simulate-dataset --cfg cfg/radar/robhar_3x4.cfg --scenes 0 --continuous 10 --out sim/cont\n"
+               "  robhar simulate-dataset --cfg cfg/radar/robhar_3x4.cfg --scenes 5 --activities mmactivity "
+               "--out sim/mma")
+    sd.add_argument("--cfg", required=True, help="TI mmWave SDK .cfg (with a board)")
+    sd.add_argument("--scenes", type=int, default=20, help="discrete recordings per activity (default 20)")
+    sd.add_argument("--out", required=True, help="dataset directory")
+    sd.add_argument("--activities", default=None,
+                    help="'paper' (walking,falling,standing,rising,lying; default), 'mmactivity' "
+                         "(boxing,jacks,jump,squats,walking) or a comma-separated list")
+    sd.add_argument("--continuous", type=int, nargs="?", const=10, default=None,
+                    help="also make N continuous recordings of chained activities (default 10 when given)")
+    sd.add_argument("--seed", type=int, default=0, help="dataset seed (default 0)")
+    sd.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    sd.add_argument("--clutter", type=int, default=8, help="up to N static room scatterers (default 8)")
+    sd.add_argument("--keep-cubes", action="store_true", help="also keep every raw cube as a DCA1000 .bin")
+    sd.set_defaults(func=cmd_simulate_dataset)
     ex = sub.add_parser(
         "export", formatter_class=fmt, help="export a model to TorchScript or ONNX",
         description="Trace the model to TorchScript or export it to ONNX, then check that the "

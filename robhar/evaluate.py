@@ -32,10 +32,21 @@ def evaluate(weights, root=None, split: str = "Test", stride_frames: int | None 
     """The classification report of a checkpoint on an MMActivity split (windows every
     ``stride_frames``, default the stride the model was trained with)."""
     model, meta = load_checkpoint(resolve_weights(weights))
-    ds = MMActivity(root, near_field_m=meta["recipe"]["data"].get("near_field_m"))
-    ws = build_windows(ds.load_split(split), classes=meta["classes"], window_s=meta["window_s"],
+    d = meta["recipe"]["data"]
+    if d.get("dataset", "mmactivity") == "sim":  # `root`: a separately seeded simulated dataset
+        from .data.simdata import SimDataset
+
+        if root is None:
+            raise ValueError("a model trained on simulated data is evaluated on a simulated dataset: give its "
+                             "directory (`robhar simulate-dataset ... --seed 1`)")
+        ds = SimDataset(root)
+        seqs = ds.load(ds.recordings("discrete", meta["classes"]))
+        split = "discrete"
+    else:
+        seqs = MMActivity(root, near_field_m=d.get("near_field_m")).load_split(split)
+    ws = build_windows(seqs, classes=meta["classes"], window_s=meta["window_s"],
                        stride_frames=stride_frames or meta["stride_frames"], size=meta["align"],
-                       features=meta["features"], seed=0)
+                       features=meta["features"], seed=0, min_purity=d.get("min_purity", 0.0))
     probs = predict_windows(model, ws, meta["model"])
     rep = classification_report(ws.label, probs.argmax(1), meta["classes"])
     rep.update({"split": split, "windows": len(ws), "model": meta["model"], "n_parameters": meta["n_parameters"]})

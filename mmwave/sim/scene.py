@@ -26,7 +26,8 @@ class ScatterSource(Protocol):
     """What the simulator needs from a group of scatterers."""
 
     def state(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Positions and velocities ``(*t.shape, K, 3)``, RCS ``(K,)`` in m^2 and
+        """Positions and velocities ``(*t.shape, K, 3)``, RCS ``(K,)`` or
+        ``(*t.shape, K)`` (a cross-section that changes, e.g. by shadowing) in m^2 and
         per-sample SNR ``(K,)`` in dB (NaN where the radar equation decides)."""
         ...
 
@@ -119,17 +120,21 @@ class Scene:
         return len(self.targets) + sum(_count(s) for s in self.sources)
 
     def state(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Positions and velocities ``(*t.shape, K, 3)``, RCS ``(K,)``, SNR ``(K,)``."""
+        """Positions and velocities ``(*t.shape, K, 3)``, RCS ``(K,)`` (or ``(*t.shape, K)``
+        where a source's varies), SNR ``(K,)``."""
         t = np.asarray(t, dtype=float)
         pos = self._p0 + self._v * t[..., None, None]
         vel = np.broadcast_to(self._v, pos.shape).copy()
         parts = [(pos, vel, self._rcs, self._snr)]
         for s in self.sources:
             parts.append(s.state(t))
+        if all(np.ndim(p[2]) == 1 for p in parts):
+            rcs = np.concatenate([p[2] for p in parts])
+        else:  # a source with time-varying cross-sections (shadowing): (*t, K)
+            rcs = np.concatenate([np.broadcast_to(p[2], p[0].shape[:-1]) for p in parts], axis=-1)
         return (np.concatenate([p[0] for p in parts], axis=-2),
                 np.concatenate([p[1] for p in parts], axis=-2),
-                np.concatenate([p[2] for p in parts]),
-                np.concatenate([p[3] for p in parts]))
+                rcs, np.concatenate([p[3] for p in parts]))
 
     def phases(self) -> np.ndarray:
         """Constant reflection phase of every scatterer ``(K,)``."""

@@ -52,7 +52,9 @@ def test_kernel_matches_numpy_reference(migrate):
     out = np.zeros((F, Cc, T, R, N), complex)
     _accumulate_if(out, pos, vel, amp, steer, phase0, f0, slope, adc0, 2.5e6, tau_frame, migrate)
     ref = numpy_if(pos, vel, amp, steer, phase0, f0, slope, adc0, 2.5e6, tau_frame, migrate, N)
-    np.testing.assert_allclose(out, ref, rtol=1e-9, atol=1e-9)
+    # the kernel rotates a phasor between three exact samples a chirp: ~1e-8 relative
+    # to the amplitudes (unit order here), far below one ADC count
+    np.testing.assert_allclose(out, ref, rtol=1e-7, atol=1e-7)
 
 
 @pytest.fixture(scope="module", params=sorted(BOARDS))

@@ -1,0 +1,130 @@
+"""Simulated datasets: scripted people through the IF simulator and the chain into
+labelled point-cloud sequences (``robhar simulate-dataset``).
+
+Layout of a dataset directory::
+
+    DIR/meta.json                       radar cfg, seed, counts, the command's options
+    DIR/discrete/<activity>/rec_NNNNN.npz   one activity each (like discHAR)
+    DIR/continuous/rec_NNNNN.npz            chained activities (like contHAR)
+
+Every file is a :class:`mmwave.io.pointcloud.PointCloudSequence` in the floor frame with
+``frame_label`` (``transition`` where the body blends between activities) and, for
+discrete recordings, ``label``. A discrete *falling* recording stands or walks, falls and
+lies (a fall is 1 s, shorter than a window); a *rising* one lies, rises and stands.
+Recordings are independent, so they are made in parallel processes, each seeded from
+``(seed, kind, index)``: the same command makes the same files on any number of workers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from mmwave.sim.human import MMACTIVITY_ACTIVITIES, PAPER_ACTIVITIES, Wall, random_script
+
+__all__ = ["PAPER_ACTIVITIES", "MMACTIVITY_ACTIVITIES", "discrete_activities", "continuous_activities",
+           "simulate_dataset", "simulate_one"]
+
+_NEXT = {"walking": ("standing", "falling", "walking"), "standing": ("walking", "falling"),
+         "falling": ("lying",), "lying": ("rising",), "rising": ("standing", "walking")}
+
+
+def discrete_activities(activity: str, rng) -> list[str]:
+    """The segments of a discrete recording of ``activity``."""
+    if activity == "falling":
+        return [str(rng.choice(["standing", "walking"])), "falling", "lying"]
+    if activity == "rising":
+        return ["lying", "rising", "standing"]
+    return [activity]
+
+
+def continuous_activities(rng, n_segments: int) -> list[str]:
+    """A plausible chain of the paper's activities (walk, stand, fall, lie, rise)."""
+    acts = [str(rng.choice(["walking", "standing"]))]
+    while len(acts) < n_segments:
+        acts.append(str(rng.choice(_NEXT[acts[-1]])))
+    return acts
+
+
+def _durations(acts, kind):
+    if kind == "continuous":
+        return (2.5, 6.0)
+    return (4.0, 7.0) if len(acts) == 1 else (1.2, 1.8)
+
+
+def simulate_one(job: dict) -> dict:
+    """Make one recording (``job``: cfg text, kind, activity, index, seed, out, options)."""
+    from mmwave import RadarConfig
+    from mmwave.sim.recording import simulate_recording
+
+    try:  # one thread a process: the pool provides the parallelism
+        import numba
+
+        numba.set_num_threads(1)
+    except Exception:  # pragma: no cover
+        pass
+    cfg = RadarConfig.from_ti_cfg(job["cfg_text"], board=job.get("board"))
+    rng = np.random.default_rng([job["seed"], job["kind_id"], job["index"]])
+    if job["kind"] == "continuous":
+        acts = continuous_activities(rng, int(rng.integers(job["segments"][0], job["segments"][1] + 1)))
+    else:
+        acts = discrete_activities(job["activity"], rng)
+    script = random_script(acts, duration_s=_durations(acts, job["kind"]), seed=rng.integers(2 ** 31))
+    wall = Wall(float(rng.uniform(2.2, 3.0)) * rng.choice([-1, 1]), 0.3) if rng.random() < job["wall_p"] else None
+    out = Path(job["out"])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    seq = simulate_recording(cfg, script, room_points=int(rng.integers(0, job["clutter"] + 1)), wall=wall,
+                             seed=rng.integers(2 ** 31), label=job.get("activity"),
+                             cube_path=out.with_suffix(".bin") if job["keep_cubes"] else None)
+    seq.save(out)
+    return {"file": str(out), "frames": seq.n_frames, "activities": acts}
+
+
+def simulate_dataset(cfg_path, out_dir, *, scenes: int = 20, activities=PAPER_ACTIVITIES, continuous: int = 0,
+                     segments=(5, 9), seed: int = 0, workers: int | None = None, clutter: int = 8,
+                     wall_p: float = 0.3, keep_cubes: bool = False, progress: bool = True) -> dict:
+    """Write ``scenes`` discrete recordings per activity and ``continuous`` chained ones.
+
+    Returns the dataset's meta (also written to ``DIR/meta.json``).
+    """
+    from tqdm import tqdm
+
+    out = Path(out_dir)
+    cfg_text = Path(cfg_path).read_text()
+    from mmwave import RadarConfig
+
+    cfg = RadarConfig.from_ti_cfg(cfg_path)  # fail early, with the file's line, on a bad cfg
+    board = cfg.board
+    base = dict(cfg_text=cfg_text, board=board, seed=int(seed), clutter=int(clutter), wall_p=float(wall_p),
+                keep_cubes=bool(keep_cubes), segments=tuple(segments))
+    jobs = []
+    for a_id, act in enumerate(activities):
+        for i in range(scenes):
+            jobs.append({**base, "kind": "discrete", "kind_id": a_id, "activity": act, "index": i,
+                         "out": str(out / "discrete" / act / f"rec_{i:05d}.npz")})
+    for i in range(continuous):
+        jobs.append({**base, "kind": "continuous", "kind_id": 1000, "activity": None, "index": i,
+                     "out": str(out / "continuous" / f"rec_{i:05d}.npz")})
+    workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    done = []
+    bar = tqdm(total=len(jobs), desc="simulating", unit="rec", disable=not progress)
+    if workers == 1:
+        for j in jobs:
+            done.append(simulate_one(j))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            for r in pool.map(simulate_one, jobs):
+                done.append(r)
+                bar.update()
+    bar.close()
+    meta = {"cfg": str(cfg_path), "seed": seed, "activities": list(activities), "scenes": scenes,
+            "continuous": continuous, "frames": int(sum(d["frames"] for d in done)), "recordings": len(done),
+            "frame_period_s": cfg.frame_period_s, "frame": "floor (mmwave.mounting, 1.6 m, 20 deg pitch)"}
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "meta.json").write_text(json.dumps(meta, indent=1))
+    return meta

@@ -1,0 +1,162 @@
+"""Simulated people: anthropometry, activity kinematics, scripts and labels, the mounting
+frames, shadowing, and the micro-Doppler of a walk against the gait model."""
+
+import numpy as np
+import pytest
+
+from mmwave import RadarConfig
+from mmwave.errors import ConfigError
+from mmwave.mounting import ROBHAR_AREA, Mounting
+from mmwave.sim import Scene, simulate_if
+from mmwave.sim.body import PARTS, Body, neutral_pose, part_index, scatterer_positions
+from mmwave.sim.human import Human, Script, Segment, Wall, random_script, walking_cycle_s
+
+HEAD, CHEST, PELVIS = part_index("head"), part_index("chest"), part_index("pelvis")
+FEET = [part_index("foot_l"), part_index("foot_r")]
+
+
+def test_standing_body_has_anthropometric_heights():
+    for h in (1.55, 1.75, 1.95):
+        b = Body(h)
+        p = scatterer_positions(neutral_pose(1), b)[0]
+        assert len(PARTS) == 22 and p.shape == (22, 3)
+        assert p[HEAD, 2] == pytest.approx(0.936 * h, abs=0.03 * h)
+        assert p[PELVIS, 2] == pytest.approx(0.53 * h, abs=0.02 * h)
+        assert p[FEET, 2].max() < 0.05 * h
+        assert b.rcs_m2.sum() == pytest.approx(1.34 * (h / 1.75) ** 2, rel=0.01)
+
+
+def test_walking_follows_boulic_cycle_and_speed():
+    body = Body(1.75)
+    v = 1.2
+    sc = Script([Segment("walking", 6.0, 0.0, {"speed_mps": v, "phase0": 0.0})], start_xy=(0, 1.5), body=body)
+    t = np.arange(0, 6, 0.005)
+    h = Human(sc, occlusion=False)
+    pf, vf = h.floor_state(t)
+    # the pelvis advances at the walking speed along +Y (heading 0)
+    assert np.mean(vf[:, PELVIS, 1]) == pytest.approx(v, rel=0.02)
+    # the feet alternate: each foot's forward speed has the gait cycle as its period
+    cyc = walking_cycle_s(v, body)
+    assert cyc == pytest.approx(1.346 / np.sqrt(v / body.leg_m))
+    f = np.fft.rfftfreq(len(t), 0.005)
+    spec = np.abs(np.fft.rfft(vf[:, FEET[0], 1] - vf[:, FEET[0], 1].mean()))
+    assert f[np.argmax(spec)] == pytest.approx(1 / cyc, abs=1 / 6 + 1e-9)
+    # swing: a foot moves at 2 to 4.5 times the walking speed at its fastest
+    assert 2.0 * v < vf[:, FEET, 1].max() < 4.5 * v
+
+
+@pytest.mark.parametrize("direction", ["forward", "backward", "left", "right"])
+def test_fall_ends_on_the_floor_and_rising_stands_up(direction):
+    sc = Script([Segment("standing", 1.0), Segment("falling", 1.0, params={"direction": direction}),
+                 Segment("lying", 2.0), Segment("rising", 2.5), Segment("standing", 1.0)], start_xy=(0, 3), seed=0)
+    assert [k for _, _, k in sc.timeline] == ["standing", "transition", "falling", "lying", "transition", "rising",
+                                             "transition", "standing"]
+    h = Human(sc)
+    ts = np.array([0.5, 3.0, 4.0, sc.duration_s - 0.2])
+    pf, _ = h.floor_state(ts)
+    assert pf[0, HEAD, 2] > 1.5 and pf[-1, HEAD, 2] > 1.5
+    assert pf[1, HEAD, 2] < 0.45 and pf[2, CHEST, 2] < 0.45  # lying
+    assert (pf[..., 2] > -0.05).all()
+    # the fall is fast: the head drops at more than 2 m/s at some point
+    t = np.arange(1.2, 2.3, 0.01)
+    _, vf = h.floor_state(t)
+    assert vf[:, HEAD, 2].min() < -2.0
+    lab = sc.labels([0.5, 1.1, 1.5, 3.0, 4.4, 6.0])
+    assert list(lab) == ["standing", "transition", "falling", "lying", "transition", "rising"]
+
+
+@pytest.mark.parametrize("activity", ["boxing", "jacks", "jump", "squats", "standing", "lying"])
+def test_every_activity_moves_plausibly(activity):
+    sc = Script([Segment(activity, 4.0)], start_xy=(0, 3), seed=1)
+    pf, vf = Human(sc, occlusion=False).floor_state(np.arange(0, 4, 0.02))
+    speed = np.linalg.norm(vf, axis=-1)
+    assert np.isfinite(pf).all() and (pf[..., 2] > -0.05).all()
+    top = {"boxing": (2, 12), "jacks": (1.5, 10), "jump": (1.5, 10), "squats": (0.5, 5), "standing": (0.005, 0.3),
+           "lying": (0.05, 3)}[activity]
+    assert top[0] < speed.max() < top[1]
+
+
+def test_bad_segments_are_typed_errors():
+    with pytest.raises(ConfigError, match="unknown activity 'dancing'"):
+        Segment("dancing", 2.0)
+    with pytest.raises(ConfigError, match="duration"):
+        Segment("walking", 0.0)
+
+
+def test_random_scripts_stay_in_the_area():
+    for seed in range(10):
+        sc = random_script(["walking", "standing", "walking"], seed=seed)
+        pf, _ = Human(sc).floor_state(np.linspace(0, sc.duration_s, 50))
+        xy = pf[:, PELVIS, :2]
+        assert ROBHAR_AREA.contains(xy).mean() > 0.95, seed
+
+
+def test_mounting_frames_round_trip_and_ego_doppler():
+    m = Mounting(1.6, 20.0, ego_velocity_mps=(0.0, 0.5))
+    rng = np.random.default_rng(0)
+    p = rng.uniform(-3, 3, (5, 3))
+    for t in (0.0, 2.0):
+        np.testing.assert_allclose(m.radar_to_floor(m.floor_to_radar(p, t=t), t), p, atol=1e-12)
+    # a point on the boresight, 3 m out: along the radar's y axis
+    bore = np.array([0.0, 3 * np.cos(np.radians(20)), 1.6 - 3 * np.sin(np.radians(20))])
+    np.testing.assert_allclose(m.floor_to_radar(bore), [0.0, 3.0, 0.0], atol=1e-12)
+    # the robot drives at 0.5 m/s towards a static point on the (pitched) boresight
+    pr, vr = m.floor_to_radar(bore, np.zeros(3))
+    expected = -0.5 * np.cos(np.radians(20))
+    assert m.ego_doppler_mps(pr) == pytest.approx(expected)
+    assert vr @ (pr / np.linalg.norm(pr)) == pytest.approx(expected)
+
+
+def test_torso_shadows_what_is_behind_it_and_the_wall_mirrors():
+    sc = Script([Segment("standing", 1.0, 0.0)], start_xy=(0, 3.0), seed=0)
+    h = Human(sc, Mounting(1.0, 0.0))  # radar at chest height, looking straight
+    pos, _, rcs, _ = h.state(np.array([0.2]))
+    full = h.body.rcs_m2
+    # seen from the front, nothing hides the chest; the hands hang beside the body
+    assert rcs[0, CHEST] == full[CHEST]
+    # a body seen from behind a wall: the image doubles the scatterers, weaker
+    hw = Human(sc, Mounting(1.0, 0.0), wall=Wall(2.0, 0.3), occlusion=False)
+    pos2, _, rcs2, _ = hw.state(np.array([0.2]))
+    assert pos2.shape[-2] == 44
+    np.testing.assert_allclose(rcs2[0, 22:], full * 0.09)
+    assert pos2[0, 22 + CHEST, 0] == pytest.approx(4.0 - pos2[0, CHEST, 0], abs=1e-9)
+    # the back of a person facing away: a point behind the torso is shadowed
+    h._torso = [CHEST]
+    p = pos.copy()
+    p[0, HEAD] = p[0, CHEST] * 1.2  # straight behind the chest, seen from the radar
+    assert h._shadowed(p)[0, HEAD]
+
+
+@pytest.fixture(scope="module")
+def paper_cfg_local(repo):
+    return RadarConfig.from_ti_cfg(repo / "cfg/radar/robhar_3x4.cfg")
+
+
+def test_micro_doppler_of_a_walk_matches_the_gait_model(paper_cfg_local):
+    """Torso line and limb envelope of the simulated IF against the model, per frame."""
+    from mmwave.dsp.microdoppler import micro_doppler
+
+    cfg = paper_cfg_local
+    sc = Script([Segment("walking", 3.0, 180.0, {"speed_mps": 1.0, "phase0": 0.0})], start_xy=(0, 4.2),
+                body=Body(1.75))
+    h = Human(sc, occlusion=False, seed=0)
+    F = 30
+    cube = simulate_if(cfg, Scene((), sources=[h]), n_frames=F, seed=0, leakage=None)
+    power, v_axis = micro_doppler(cube, cfg, range_m=(0.5, 6.0))
+    dv = v_axis[1] - v_axis[0]
+    # the model's radial velocities at each frame's middle (radar frame)
+    mid = np.arange(F) * cfg.frame_period_s + 0.5 * cfg.frame_active_time_s
+    pos, vel, rcs, _ = h.state(mid)
+    vr = np.sum(vel * pos / np.linalg.norm(pos, axis=-1, keepdims=True), axis=-1)  # (F, K)
+    torso = vr[:, CHEST]
+    limb_max = np.abs(vr).max(axis=1)
+    db = 10 * np.log10(power / power.max(axis=1, keepdims=True))
+    line = v_axis[np.argmax(power, axis=1)]
+    assert np.median(np.abs(line - torso)) <= dv
+    assert np.mean(np.abs(line - torso) <= 1.5 * dv) > 0.8
+    env = np.array([np.abs(v_axis[row > -22]).max() for row in db])
+    err = env - limb_max
+    assert np.median(np.abs(err)) <= dv
+    assert np.mean(np.abs(err) <= 2 * dv) > 0.8
+    # and the envelope is the limbs': well above the torso speed
+    assert np.median(env) > 1.8 * np.median(np.abs(torso))
