@@ -166,19 +166,62 @@ def cmd_evaluate(args) -> int:
 
 def cmd_predict(args) -> int:
     from .data import PointCloudSequence
-    from .evaluate import predict_sequence
+    from .evaluate import label_sequence
 
     seq = PointCloudSequence.load(args.seq)
-    probs, classes = predict_sequence(seq, args.weights, window_s=args.window, stride_s=args.stride)
+    r = label_sequence(seq, args.weights, smooth=args.smooth, window_s=args.window, stride_s=args.stride,
+                       threshold=args.threshold, min_steps=args.min_steps)
+    probs, classes = r["frame_probs"], r["classes"]
+    labels = np.array(classes)[probs.argmax(1)] if args.smooth == "none" else r["frame_labels"]
     t = seq.frame_t - seq.frame_t[0]
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with open(out, "w") as f:
         f.write("frame,time_s,label," + ",".join(f"p_{c}" for c in classes) + "\n")
         for i, p in enumerate(probs):
-            f.write(f"{i},{t[i]:.4f},{classes[int(np.argmax(p))]}," + ",".join(f"{v:.5f}" for v in p) + "\n")
-    labels, counts = np.unique(np.array(classes)[probs.argmax(1)], return_counts=True)
-    print(f"wrote {out}: {len(probs)} frames; " + ", ".join(f"{a} {b}" for a, b in zip(labels, counts)))
+            f.write(f"{i},{t[i]:.4f},{labels[i]}," + ",".join(f"{v:.5f}" for v in p) + "\n")
+    names, counts = np.unique(labels, return_counts=True)
+    print(f"wrote {out}: {len(probs)} frames, smoothing {args.smooth}; "
+          + ", ".join(f"{a} {b}" for a, b in zip(names, counts)))
+    return 0
+
+
+def cmd_fit_hmm(args) -> int:
+    from .evaluate import resolve_weights
+    from .transition.fit import fit_hmm, save_hmm
+
+    hmm = fit_hmm(args.weights, args.data, emission_weight=args.emission_weight)
+    w = resolve_weights(args.weights)
+    if args.out:
+        out = Path(args.out)
+        out.write_text(json.dumps(hmm.to_dict(), indent=1))
+    else:
+        out = save_hmm(hmm, w)
+    A = np.exp(hmm.log_trans)
+    print(f"wrote {out}; stay probabilities per {hmm.step_s:.2f} s step: "
+          + ", ".join(f"{c} {A[i, i]:.3f}" for i, c in enumerate(hmm.classes)))
+    return 0
+
+
+def cmd_stream(args) -> int:
+    from .stream import StreamRecognizer, _mounting, open_source, run_stream
+
+    rec = StreamRecognizer(args.weights, smooth=args.smooth, lag=args.lag, threshold=args.threshold,
+                           min_steps=args.min_steps)
+    mount = _mounting(args.mounting)
+
+    def echo(ev):
+        if ev["type"] == "activity":
+            print(f"{ev['t']:8.2f} s  {ev['label']}")
+        elif ev["type"] == "fall_alert":
+            print(f"{ev['t']:8.2f} s  FALL ALERT (confidence {ev['confidence']:.2f}, raised at {ev['decided_at']:.2f} s)")
+
+    frames = open_source(args.source, cfg=args.cfg, mounting=mount, realtime=args.realtime, seed=args.seed)
+    summary = run_stream(rec, frames, out=args.out, echo=echo, max_frames=args.max_frames)
+    lat = summary["latency_ms"]
+    if lat["windows"]:
+        print(f"{lat['windows']} windows; latency per window p50 {lat['p50']:.1f} ms, p99 {lat['p99']:.1f} ms "
+              f"(stride {1e3 * summary['stride_s']:.0f} ms)")
     return 0
 
 
@@ -294,8 +337,53 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--window", type=float, default=None, help="window in seconds (default: the model's)")
     pr.add_argument("--stride", type=float, default=None, help="stride in seconds (default: the model's)")
     pr.add_argument("--out", required=True, help="CSV: frame,time_s,label,p_<class>...")
+    pr.add_argument("--smooth", default="none", choices=["none", "hmm", "ctc", "hmm-ctc"],
+                    help="transition smoothing of the window decisions (default none; the HMM ones use "
+                         "the HMM shipped beside the weights, see fit-hmm)")
+    pr.add_argument("--threshold", type=float, default=0.6,
+                    help="CTC blank: windows whose top posterior is below this count as blank (default 0.6)")
+    pr.add_argument("--min-steps", type=int, default=3, help="shortest activity run kept, in windows (default 3)")
     pr.set_defaults(func=cmd_predict)
 
+    fh = sub.add_parser(
+        "fit-hmm", formatter_class=fmt, help="estimate the HMM of a trained model from its training data",
+        description="Count start and transition probabilities (with smoothing and a self-transition prior "
+                    "at the model's window stride) and the confusion emissions in the model's training data "
+                    "(a simulated dataset, or continuous sequences joined from MMActivity's Train split); "
+                    "writes NAME_hmm.json beside NAME.pt, where --smooth hmm|hmm-ctc finds it.",
+        epilog="examples:\n  robhar fit-hmm --weights runs/sim/best.pt --data sim/train\n"
+               "  robhar fit-hmm --weights runs/lpn/best.pt")
+    fh.add_argument("--weights", required=True, help="checkpoint or shipped model name")
+    fh.add_argument("--data", default=None, help="training data (default: the recipe's root)")
+    fh.add_argument("--emission-weight", type=float, default=1.0, help="weight of the classifier's scores")
+    fh.add_argument("--out", default=None, help="output NAME_hmm.json (default: beside the weights)")
+    fh.set_defaults(func=cmd_fit_hmm)
+    sm = sub.add_parser(
+        "stream", formatter_class=fmt, help="real-time recognition with fall alerts",
+        description="Frames from a source -> sliding windows -> model -> online smoother -> events: activity "
+                    "changes and fall alerts printed live, every event written as a JSON line (--out), the "
+                    "latency per window measured. Sources: uart:PORT (SDK demo points), capture:FILE.bin "
+                    "(DCA1000 raw, needs --cfg), replay:SEQ.npz, sim:SCRIPT (simulated person, needs --cfg).",
+        epilog="examples:\n  robhar stream --source sim:walking:4,falling:1.1,lying:4,rising:3,standing:3 "
+               "--cfg cfg/radar/robhar_3x4.cfg --weights sim --out events.jsonl\n"
+               "  robhar stream --source replay:rec.npz --weights mmactivity --smooth none\n"
+               "  robhar stream --source capture:adc.bin --cfg cfg/radar/robhar_3x4.cfg --mounting robhar "
+               "--weights sim\n"
+               "  robhar stream --source uart:/dev/ttyACM1 --mounting 1.6,20 --weights sim")
+    sm.add_argument("--source", required=True, help="uart:PORT | capture:FILE | replay:SEQ.npz | sim:SCRIPT")
+    sm.add_argument("--weights", required=True, help="checkpoint or shipped model name")
+    sm.add_argument("--smooth", default="hmm-ctc", choices=["none", "hmm", "ctc", "hmm-ctc"])
+    sm.add_argument("--lag", type=int, default=5, help="online Viterbi lag in windows (default 5)")
+    sm.add_argument("--threshold", type=float, default=0.6, help="CTC blank threshold (default 0.6)")
+    sm.add_argument("--min-steps", type=int, default=3, help="windows to confirm a new activity (default 3)")
+    sm.add_argument("--cfg", default=None, help="radar .cfg (capture: and sim: sources)")
+    sm.add_argument("--mounting", default=None,
+                    help="radar points to the floor frame: 'robhar' (1.6 m, 20 deg) or 'HEIGHT,PITCH'")
+    sm.add_argument("--realtime", action="store_true", help="replay: pace frames at their recorded times")
+    sm.add_argument("--max-frames", type=int, default=None, help="stop after N frames")
+    sm.add_argument("--seed", type=int, default=0, help="sim: seed")
+    sm.add_argument("--out", default=None, help="events as JSON lines")
+    sm.set_defaults(func=cmd_stream)
     sd = sub.add_parser(
         "simulate-dataset", formatter_class=fmt, help="simulated people -> labelled point-cloud sequences",
         description="Scripted people (articulated bodies of point scatterers) in a room, seen by the "

@@ -11,7 +11,7 @@ from .data import MMActivity, build_windows, hybrid_align, make_windows, window_
 from .metrics import classification_report
 from .train import load_checkpoint, predict_windows
 
-__all__ = ["resolve_weights", "evaluate", "predict_sequence"]
+__all__ = ["resolve_weights", "resolve_hmm", "evaluate", "predict_sequence", "label_sequence", "windows_to_frames"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 
@@ -53,13 +53,8 @@ def evaluate(weights, root=None, split: str = "Test", stride_frames: int | None 
     return rep
 
 
-def predict_sequence(seq, weights, *, window_s: float | None = None, stride_s: float | None = None):
-    """Per-frame class probabilities of a sequence: every frame gets the mean of the
-    windows that contain it (frames before the first full window take the first).
-
-    Returns (probabilities (frames, classes), classes).
-    """
-    model, meta = load_checkpoint(resolve_weights(weights))
+def _window_posteriors(seq, model, meta, window_s=None, stride_s=None):
+    """(window probabilities (W, C), window starts (W,), window length L, stride)."""
     window_s = window_s or meta["window_s"]
     rate = seq.frame_rate_hz if np.isfinite(seq.frame_rate_hz) else 1.0 / 0.1
     L = window_frames(window_s, rate)
@@ -67,9 +62,10 @@ def predict_sequence(seq, weights, *, window_s: float | None = None, stride_s: f
         raise ValueError(f"{window_s} s is {L} frames at {rate:.2f} frames/s but the model was trained on "
                          f"{meta['window_frames']}-frame windows")
     stride = window_frames(stride_s, rate) if stride_s else meta["stride_frames"]
-    F = seq.n_frames
-    if F < L:
-        raise ValueError(f"the sequence has {F} frames, fewer than one {L}-frame window")
+    if seq.n_frames < L:
+        raise ValueError(f"the sequence has {seq.n_frames} frames, fewer than one {L}-frame window")
+    if meta["model"] in ("td-cnn-bilstm", "td-cnn-mlp"):
+        raise ValueError("per-frame prediction is implemented for the point-cloud models")
     w = make_windows(seq, window_s, stride_frames=stride, frame_rate_hz=rate)
     cols = seq.feature_index(meta["features"])
     aligned, empty = hybrid_align(seq.points, seq.offsets, meta["align"], columns=cols, rng=0)
@@ -79,22 +75,74 @@ def predict_sequence(seq, weights, *, window_s: float | None = None, stride_s: f
     with torch.no_grad():
         for s in range(0, len(frames), 128):
             fr = frames[s:s + 128]
-            if meta["model"] in ("td-cnn-bilstm", "td-cnn-mlp"):
-                raise ValueError("per-frame prediction is implemented for the point-cloud models")
             x = torch.from_numpy(aligned[fr])
             m = torch.from_numpy(np.repeat((~empty[fr])[..., None], meta["align"], axis=2))
             probs.append(torch.softmax(model(x, m), -1).numpy())
-    probs = np.concatenate(probs)
+    return np.concatenate(probs), np.asarray(w.start), L, stride
+
+
+def _mean_over_windows(probs, starts, L, F):
     acc = np.zeros((F, probs.shape[1]))
     cnt = np.zeros(F)
-    for p, st in zip(probs, w.start):
+    for p, st in zip(probs, starts):
         acc[st:st + L] += p
         cnt[st:st + L] += 1
-    first = w.start[0]
-    acc[:first] = probs[0]
-    cnt[:first] = 1
-    last_end = w.start[-1] + L
-    acc[last_end:] = probs[-1]
-    cnt[last_end:] = 1
-    return acc / cnt[:, None], list(meta["classes"])
+    first, last_end = starts[0], starts[-1] + L
+    acc[:first], cnt[:first] = probs[0], 1
+    acc[last_end:], cnt[last_end:] = probs[-1], 1
+    return acc / cnt[:, None]
 
+
+def windows_to_frames(values, starts, L: int, F: int) -> np.ndarray:
+    """Per-frame values ``(F, ...)``: each frame takes the window whose centre is nearest."""
+    centres = np.asarray(starts) + (L - 1) / 2.0
+    idx = np.clip(np.searchsorted(centres, np.arange(F), side="left"), 0, len(centres) - 1)
+    prev = np.clip(idx - 1, 0, len(centres) - 1)
+    nearer = np.abs(centres[prev] - np.arange(F)) <= np.abs(centres[idx] - np.arange(F))
+    return np.asarray(values)[np.where(nearer, prev, idx)]
+
+
+def label_sequence(seq, weights, *, smooth: str = "none", hmm=None, window_s=None, stride_s=None,
+                   threshold: float = 0.6, min_steps: int = 3) -> dict:
+    """Classify a sequence window by window and smooth the window decisions.
+
+    Returns a dict: ``classes``, ``frame_probs (F, C)`` (mean of the windows holding each
+    frame), ``frame_labels (F,)`` (the smoothed window decisions, each frame taking the
+    nearest window centre's), ``window_start (W,)``, ``window_probs (W, C)``,
+    ``window_labels (W,)``.
+    """
+    from .transition import smooth as run_smoother
+
+    model, meta = load_checkpoint(resolve_weights(weights))
+    if smooth in ("hmm", "hmm-ctc") and hmm is None:
+        hmm = resolve_hmm(weights)
+    probs, starts, L, _ = _window_posteriors(seq, model, meta, window_s, stride_s)
+    classes = list(meta["classes"])
+    dec = run_smoother(probs, smooth, hmm, threshold=threshold, min_steps=min_steps)
+    names = np.array(classes)
+    return {"classes": classes, "frame_probs": _mean_over_windows(probs, starts, L, seq.n_frames),
+            "frame_labels": names[windows_to_frames(dec, starts, L, seq.n_frames)], "window_start": starts,
+            "window_probs": probs, "window_labels": names[dec], "window_frames": L}
+
+
+def resolve_hmm(weights):
+    """The HMM saved beside a checkpoint (``NAME_hmm.json`` for ``NAME.pt``)."""
+    import json
+
+    from .transition import HMM
+
+    p = resolve_weights(weights)
+    h = p.with_name(p.stem + "_hmm.json")
+    if not h.exists():
+        raise FileNotFoundError(f"no HMM beside {p} (expected {h}; make one with `robhar fit-hmm --weights {weights}`)")
+    return HMM.from_dict(json.loads(h.read_text()))
+
+
+def predict_sequence(seq, weights, *, window_s: float | None = None, stride_s: float | None = None):
+    """Per-frame class probabilities of a sequence: every frame gets the mean of the
+    windows that contain it (frames before the first full window take the first).
+
+    Returns (probabilities (frames, classes), classes).
+    """
+    r = label_sequence(seq, weights, window_s=window_s, stride_s=stride_s)
+    return r["frame_probs"], r["classes"]
