@@ -126,8 +126,15 @@ def estimate_hmm(sequences, classes, *, frame_s: float, step_frames: int = 1, al
     stay = np.exp(-step_s / np.maximum(mean_d, step_s))
     prior = np.where(np.eye(C, dtype=bool), stay[:, None], ((1 - stay) / max(C - 1, 1))[:, None])
     A = trans + alpha + prior_weight * prior
+    A[A.sum(1) == 0] = 1.0  # a state never left and no smoothing: uniform, not 0/0
     A /= A.sum(1, keepdims=True)
     pi = (start + alpha) / (start + alpha).sum()
+    with np.errstate(divide="ignore"):  # without smoothing an unseen transition is log 0 = -inf
+        return _finish(classes, pi, A, frames, alpha, classifier_prior, confusion, emission, emission_weight, step_s)
+
+
+def _finish(classes, pi, A, frames, alpha, classifier_prior, confusion, emission, emission_weight, step_s):
+    C = len(classes)
     if isinstance(classifier_prior, str):
         if classifier_prior not in ("balanced", "frames"):
             raise ValueError(f"classifier_prior must be 'balanced', 'frames' or an array, found {classifier_prior!r}")

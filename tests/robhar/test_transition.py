@@ -6,7 +6,13 @@ import itertools
 import numpy as np
 import pytest
 
-from robhar.continuous_metrics import continuous_report, edit_score, fall_events, over_segmentation, segmental_f1
+from robhar.continuous_metrics import (
+    continuous_report,
+    edit_score,
+    fall_events,
+    over_segmentation,
+    segmental_f1,
+)
 from robhar.transition import (
     SMOOTHERS,
     OnlineViterbi,
