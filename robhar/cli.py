@@ -158,7 +158,7 @@ def cmd_evaluate(args) -> int:
         Path(args.json).write_text(json.dumps(rep, indent=1))
     if args.confusion:
         plot_confusion(rep, args.confusion, title=f"{rep['model']} on {args.split}: macro F1 {rep['macro_f1']:.2f}")
-    print(f"{rep['model']} ({rep['n_parameters']} parameters) on {args.split}, {rep['windows']} windows: "
+    print(f"{rep['model']} ({rep['n_parameters']} parameters) on {rep['split']}, {rep['windows']} windows: "
           f"accuracy {rep['micro_accuracy']:.2f}, macro P {rep['macro_precision']:.2f}, R {rep['macro_recall']:.2f}, "
           f"F1 {rep['macro_f1']:.2f} (mean per-class F1 {rep['mean_class_f1']:.2f})")
     return 0
@@ -247,6 +247,13 @@ def cmd_simulate_dataset(args) -> int:
     meta = simulate_dataset(args.cfg, args.out, scenes=args.scenes, activities=acts, continuous=n_cont,
                             seed=args.seed, workers=args.workers, clutter=args.clutter, keep_cubes=args.keep_cubes)
     print(f"wrote {meta['recordings']} recordings, {meta['frames']} frames, to {args.out}")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .demo import run_demo
+
+    run_demo(args.out, weights=args.weights, script=args.script, cfg=args.cfg, seed=args.seed, smooth=args.smooth)
     return 0
 
 
@@ -384,6 +391,22 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--seed", type=int, default=0, help="sim: seed")
     sm.add_argument("--out", default=None, help="events as JSON lines")
     sm.set_defaults(func=cmd_stream)
+    from .demo import DEMO_SCRIPT
+
+    dm = sub.add_parser(
+        "demo", formatter_class=fmt, help="the continuous-recognition demo on a simulated scene",
+        description="A simulated person walks, falls, lies, rises and stands in front of the paper's radar: "
+                    "IF samples -> chain -> model -> HMM-CTC, in stream mode; prints the timeline and the "
+                    "fall alert, writes OUT/timeline.png and OUT/report.json. Needs nothing but the package.",
+        epilog="examples:\n  robhar demo\n  robhar demo --out demo_out --smooth hmm\n"
+               "  robhar demo --script walking:3,standing:2,falling:1,lying:4 --seed 7")
+    dm.add_argument("--out", default="demo_out", help="output folder (default demo_out)")
+    dm.add_argument("--weights", default="sim", help="model (default: the shipped simulation model)")
+    dm.add_argument("--script", default=DEMO_SCRIPT, help=f"ACTIVITY:SECONDS,... (default {DEMO_SCRIPT})")
+    dm.add_argument("--cfg", default=None, help="radar .cfg (default: the one the model was trained with)")
+    dm.add_argument("--smooth", default="hmm-ctc", choices=["none", "hmm", "ctc", "hmm-ctc"])
+    dm.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    dm.set_defaults(func=cmd_demo)
     sd = sub.add_parser(
         "simulate-dataset", formatter_class=fmt, help="simulated people -> labelled point-cloud sequences",
         description="Scripted people (articulated bodies of point scatterers) in a room, seen by the "

@@ -19,7 +19,7 @@ WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 def resolve_weights(w) -> Path:
     """A checkpoint path, or the name of a shipped model (``mmactivity``)."""
     p = Path(w)
-    if p.exists():
+    if p.is_file():
         return p
     shipped = WEIGHTS_DIR / f"{w}.pt"
     if shipped.exists():

@@ -84,6 +84,8 @@ class StreamRecognizer:
         self._fall_conf = 0.0
         self.latencies_ms: list[float] = []
         self.now = 0.0
+        with torch.no_grad():  # the first call pays for allocations; not a window's latency
+            self.model(torch.zeros(1, self.L, self.AS, len(self.cols)), torch.ones(1, self.L, self.AS, dtype=torch.bool))
 
     def push(self, points: np.ndarray, t: float) -> list[dict]:
         """One frame's points ``(N, len(features))`` at time ``t`` (s); returns events."""
@@ -193,7 +195,7 @@ def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False,
         from mmwave.mounting import ROBHAR_MOUNTING
         from mmwave.pipeline import Pipeline
         from mmwave.sim import Scene, simulate_if
-        from mmwave.sim.human import FloorPoints, Human, Script, Segment
+        from mmwave.sim.human import FloorPoints, Human, random_script
         from mmwave.sim.recording import SIM_PIPELINE
 
         if cfg is None:
@@ -201,7 +203,8 @@ def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False,
         config = RadarConfig.from_ti_cfg(cfg)
         mount = mounting or ROBHAR_MOUNTING
         rng = np.random.default_rng(seed)
-        script = Script([Segment(a, d) for a, d in parse_script(arg)], start_xy=(0.0, 3.2), seed=seed)
+        items = parse_script(arg)
+        script = random_script([a for a, _ in items], durations=[d for _, d in items], seed=seed)
         scene = Scene((), sources=[Human(script, mount, seed=seed), FloorPoints.random_room(6, mount, seed=seed)])
         chain = Pipeline(config, **SIM_PIPELINE)
         n = int(script.duration_s / config.frame_period_s)

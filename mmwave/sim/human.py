@@ -484,34 +484,51 @@ class Human:
         return self.script.labels(frame_t)
 
 
-def random_script(activities, *, duration_s=(4.0, 8.0), body: Body | None = None, area: Area = ROBHAR_AREA,
-                  seed=None) -> Script:
+def random_script(activities, *, duration_s=(4.0, 8.0), durations=None, body: Body | None = None,
+                  area: Area = ROBHAR_AREA, seed=None) -> Script:
     """A script of the given activity names in order, each of a random duration within
-    ``duration_s`` (falls: their own 0.8 to 1.4 s; rising: 2 to 3.5 s), a random subject
-    (1.55 to 1.95 m, build 0.85 to 1.2) placed in ``area``; walks head across the area
-    and are shortened to stay inside it."""
+    ``duration_s`` (falls: their own 0.8 to 1.4 s; rising: 2 to 3.5 s) or of the given
+    ``durations``, a random subject (1.55 to 1.95 m, build 0.85 to 1.2) placed in
+    ``area``; walks head across the area and are shortened (random durations) or slowed
+    (given ones) to stay inside it."""
     rng = np.random.default_rng(seed)
+    fixed = list(durations) if durations is not None else None
     body = body or Body(float(rng.uniform(1.55, 1.95)), float(rng.uniform(0.85, 1.2)))
     start = area.sample(rng, margin_m=0.6)
     heading = float(rng.uniform(-180, 180))
     pos = start.copy()
     segs = []
-    for act in activities:
+    for i, act in enumerate(activities):
         dur = float(rng.uniform(*duration_s))
         params = {}
         if act == "falling":
             dur = float(rng.uniform(0.8, 1.4))
         elif act == "rising":
             dur = float(rng.uniform(2.0, 3.5))
-        elif act == "walking":
+        if fixed is not None:
+            dur = float(fixed[i])
+        if act == "walking":
             centre = np.array([np.mean(area.x_m), np.mean(area.y_m)])
-            to_c = np.degrees(np.arctan2(*(centre - pos)))
-            heading = float(to_c + rng.uniform(-50, 50))
             speed = float(rng.uniform(0.6, 1.5))
+            if fixed is None:
+                to_c = np.degrees(np.arctan2(*(centre - pos)))
+                heading = float(to_c + rng.uniform(-50, 50))
+            else:  # a given duration: pick the start (first segment) and heading with most room
+                best = None
+                for _ in range(40):
+                    p0 = area.sample(rng, margin_m=0.6) if not segs else pos
+                    hd = float(rng.uniform(-180, 180))
+                    r = _distance_to_edge(p0, np.array([np.sin(np.radians(hd)), np.cos(np.radians(hd))]), area, 0.3)
+                    if best is None or r > best[0]:
+                        best = (r, p0, hd)
+                _, pos, heading = best
+                if not segs:
+                    start = pos.copy()
             h = np.radians(heading)
             d = np.array([np.sin(h), np.cos(h)])
             room = _distance_to_edge(pos, d, area, margin=0.3)
-            dur = float(np.clip(min(dur, room / speed), 1.5, None))
+            if fixed is None:
+                dur = float(np.clip(min(dur, room / speed), 1.5, None))
             speed = min(speed, room / dur) if room > 0 else 0.6
             params = {"speed_mps": max(speed, 0.5)}
             pos = pos + d * params["speed_mps"] * dur

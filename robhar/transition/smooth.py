@@ -10,6 +10,8 @@ neighbours, as CTC's collapse would.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from .ctc import add_blank, ctc_smooth, frames_from_decoding
@@ -49,63 +51,82 @@ def smooth(probs: np.ndarray, method: str = "hmm-ctc", hmm: HMM | None = None, *
     return frames_from_decoding(path, p.shape[1], min_steps=min_steps)
 
 
+class _RunFilter:
+    """Online CTC collapse: a new activity takes over once it has held ``n`` confident
+    steps in a row, back-dated to the first of them; shorter runs and blank steps keep
+    the current activity. Decisions come out ``n - 1`` steps late."""
+
+    def __init__(self, n: int):
+        self.n = max(1, int(n))
+        self.q = deque()
+        self.current = None
+
+    def push(self, step: int, s: int, unsure: bool) -> list[tuple[int, int]]:
+        self.q.append((step, s, unsure))
+        out = []
+        while len(self.q) >= self.n:
+            out.append(self._pop())
+        return out
+
+    def _pop(self) -> tuple[int, int]:
+        step, s, unsure = self.q[0]
+        if self.current is None:
+            self.current = s
+        elif not unsure and s != self.current and len(self.q) >= self.n:
+            if all(not u and x == s for _, x, u in list(self.q)[:self.n]):
+                self.current = s
+        self.q.popleft()
+        return step, int(self.current)
+
+    def flush(self) -> list[tuple[int, int]]:
+        out = []
+        while self.q:
+            out.append(self._pop())
+        return out
+
+
 class Smoother:
     """Online smoothing: :meth:`push` one step's posteriors, get ``(step, class)``
-    decisions as they become final (for the HMM smoothers when the survivor paths
-    merge, at most ``lag`` steps late; a new activity is confirmed after ``min_steps``
-    steps by the CTC ones)."""
+    decisions as they become final: for the HMM smoothers when the survivor paths
+    merge (at most ``lag`` steps late); the CTC ones confirm a new activity after
+    ``min_steps`` confident steps and date it back to the first (``min_steps - 1``
+    steps more). Runs shorter than that are absorbed by the current activity (offline,
+    :func:`smooth` splits them between both neighbours)."""
 
     def __init__(self, method: str = "hmm-ctc", hmm: HMM | None = None, *, lag: int = 5, threshold: float = 0.6,
                  min_steps: int = 3):
         _check(method, hmm)
         self.method, self.hmm, self.threshold, self.min_steps = method, hmm, threshold, min_steps
-        self.lag = lag if method in ("hmm", "hmm-ctc") else 0
         self._viterbi = OnlineViterbi(hmm.log_trans, hmm.log_start, lag) if method.startswith("hmm") else None
+        self._runs = _RunFilter(min_steps) if method in ("ctc", "hmm-ctc") else None
         self.t = 0
-        self._out = 0  # steps decided so far
-        self._current = None
-        self._candidate, self._count = None, 0
-
-    def _confirm(self, s: int, unsure: bool) -> int:
-        """CTC-style: blanks keep the current activity; a new one needs min_steps steps."""
-        if self._current is None:
-            self._current = s
-        if unsure or s == self._current:
-            self._candidate, self._count = None, 0
-            return self._current
-        if s == self._candidate:
-            self._count += 1
-        else:
-            self._candidate, self._count = s, 1
-        if self._count >= self.min_steps:
-            self._current, self._candidate, self._count = s, None, 0
-        return self._current
 
     def push(self, probs_t: np.ndarray) -> list[tuple[int, int]]:
         p = np.asarray(probs_t, dtype=float)
+        step = self.t
         self.t += 1
         if self.method == "none":
-            self._out += 1
-            return [(self.t - 1, int(p.argmax()))]
+            return [(step, int(p.argmax()))]
         unsure = bool(add_blank(p[None], threshold=self.threshold)[0, -1] > 0.5)
         if self.method == "ctc":
-            self._out += 1
-            return [(self.t - 1, self._confirm(int(p.argmax()), unsure))]
-        e = self.hmm.log_emissions(p[None])[0]
-        if self.method == "hmm-ctc":
-            e = _tempered(p[None], self.hmm, self.threshold)[0]
-        return self._finish(self._viterbi.push(e))
+            return self._runs.push(step, int(p.argmax()), unsure)
+        if self.method == "hmm":
+            return [(int(a), int(b)) for a, b in self._viterbi.push(self.hmm.log_emissions(p[None])[0])]
+        return self._through_runs(self._viterbi.push(_tempered(p[None], self.hmm, self.threshold)[0]))
 
-    def _finish(self, decided):
+    def _through_runs(self, decided) -> list[tuple[int, int]]:
         out = []
         for step, s in decided:
-            if self.method == "hmm-ctc":
-                s = self._confirm(int(s), False)
-            out.append((int(step), int(s)))
-        self._out += len(out)
+            out += self._runs.push(int(step), int(s), False)  # the HMM has already bridged unsure steps
         return out
 
     def flush(self) -> list[tuple[int, int]]:
-        if self._viterbi is None:
-            return []
-        return self._finish(self._viterbi.flush())
+        out = []
+        if self._viterbi is not None:
+            rest = self._viterbi.flush()
+            if self._runs is None:
+                return [(int(a), int(b)) for a, b in rest]
+            out = self._through_runs(rest)
+        if self._runs is not None:
+            out += self._runs.flush()
+        return out
