@@ -16,16 +16,19 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# Until the activity demo lands: the paper's chirp, simulated IF samples of three moving
-# targets and static clutter, through the chain to point clouds and a figure.
+# The main job, on embedded defaults only: a simulated person walks, falls, lies, rises and
+# stands in front of the paper's radar; IF samples -> chain -> LPN-BiLiLSTM -> HMM-CTC in
+# stream mode; the timeline and the fall alert printed, demo_out/timeline.png and
+# demo_out/report.json written. Then the signal level alone: three point targets and
+# clutter through the chain to points and a range-Doppler figure.
 demo: $(STAMP)
-	$(VENV)/bin/mmwave info cfg/radar/robhar_3x4.cfg
+	$(VENV)/bin/robhar demo --out demo_out
 	$(VENV)/bin/mmwave simulate --cfg cfg/radar/robhar_3x4.cfg \
 		--targets '2.5,1.2,15,5;4,-0.8,-25,0,0.5;6,2.5,40,-10,2' --frames 20 --clutter 8 \
 		--leakage-db 40 --out demo_out/sim
 	$(VENV)/bin/mmwave process demo_out/sim.bin --cfg cfg/radar/robhar_3x4.cfg --out demo_out/points.csv
 	$(VENV)/bin/mmwave plot demo_out/sim.bin --cfg cfg/radar/robhar_3x4.cfg --frame 10 --out demo_out/frame10.png
-	@echo "ground truth: demo_out/sim.json; points: demo_out/points.csv; figure: demo_out/frame10.png"
+	@echo "activity timeline: demo_out/timeline.png, demo_out/report.json; point targets: demo_out/frame10.png"
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -152,6 +152,21 @@ def cmd_evaluate(args) -> int:
     from .evaluate import evaluate
     from .metrics import plot_confusion
 
+    if args.continuous:
+        from .evaluate import continuous_sequences, evaluate_continuous
+
+        seqs = continuous_sequences(args.weights, args.data, args.split, n=args.continuous)
+        rep = evaluate_continuous(args.weights, seqs)
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.json).write_text(json.dumps(rep, indent=1))
+        print(f"{rep['sequences']} continuous sequences")
+        print("smoothing  frame-acc  frame-macroF1  edit   F1@10  F1@25  F1@50  segments/true")
+        for k in ("none", "hmm", "ctc", "hmm-ctc"):
+            r = rep[k]
+            print(f"{k:9s}  {r['frame_accuracy']:8.2f}  {r['frame_macro_f1']:13.2f}  {r['edit']:5.1f}  "
+                  f"{r['f1@10']:5.1f}  {r['f1@25']:5.1f}  {r['f1@50']:5.1f}  {r['over_segmentation']:6.2f}")
+        return 0
     rep = evaluate(args.weights, args.data, args.split, stride_frames=args.stride_frames)
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
@@ -319,16 +334,24 @@ def build_parser() -> argparse.ArgumentParser:
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser(
-        "evaluate", formatter_class=fmt, help="classification report on an MMActivity split",
+        "evaluate", formatter_class=fmt, help="classification report on an MMActivity split or a simulated set",
         description="Micro accuracy, macro precision, recall and F1 (the paper's definitions) and the "
-                    "confusion matrix of a checkpoint on a split.",
+                    "confusion matrix of a checkpoint on a split (a simulation model: on a simulated dataset's "
+                    "discrete recordings); with --continuous, frame and segment figures of every smoother.",
         epilog="examples:\n  robhar evaluate --weights runs/lpn/best.pt --split Test --json out/test.json "
-               "--confusion out/test.png")
+               "--confusion out/test.png\n"
+               "  robhar evaluate --weights sim --data sim/test\n"
+               "  robhar evaluate --weights mmactivity --continuous 30\n"
+               "  robhar evaluate --weights sim --data sim/test --continuous")
     ev.add_argument("--weights", required=True, help="checkpoint (best.pt) or a shipped model name")
-    ev.add_argument("--data", default=None, help="MMActivity root (default $ROBHAR_SHARED/data/mmactivity)")
+    ev.add_argument("--data", default=None,
+                    help="MMActivity root (default $ROBHAR_SHARED/data/mmactivity) or a simulated dataset")
     ev.add_argument("--split", default="Test", choices=["Train", "Test"])
     ev.add_argument("--stride-frames", type=int, default=None,
                     help="window stride in frames (default: the model's training stride)")
+    ev.add_argument("--continuous", type=int, nargs="?", const=30, default=None,
+                    help="continuous recognition instead: every smoother on N sequences joined from the split's "
+                         "recordings (MMActivity; default 30) or a simulated dataset's continuous/ ones")
     ev.add_argument("--json", help="write the report here")
     ev.add_argument("--confusion", help="write the confusion matrix PNG here")
     ev.set_defaults(func=cmd_evaluate)
@@ -380,7 +403,9 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--source", required=True, help="uart:PORT | capture:FILE | replay:SEQ.npz | sim:SCRIPT")
     sm.add_argument("--weights", required=True, help="checkpoint or shipped model name")
     sm.add_argument("--smooth", default="hmm-ctc", choices=["none", "hmm", "ctc", "hmm-ctc"])
-    sm.add_argument("--lag", type=int, default=5, help="online Viterbi lag in windows (default 5)")
+    sm.add_argument("--lag", type=int, default=20,
+                    help="online Viterbi: decide at the latest this many windows late (default 20; decisions come "
+                         "when the survivor paths merge, typically 1 to 2 windows late)")
     sm.add_argument("--threshold", type=float, default=0.6, help="CTC blank threshold (default 0.6)")
     sm.add_argument("--min-steps", type=int, default=3, help="windows to confirm a new activity (default 3)")
     sm.add_argument("--cfg", default=None, help="radar .cfg (capture: and sim: sources)")

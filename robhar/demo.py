@@ -59,7 +59,7 @@ def plot_timeline(frame_t, truth, raw, smoothed, classes, path, alert=None, titl
 
 
 def run_demo(out_dir="demo_out", *, weights: str = "sim", script: str = DEMO_SCRIPT, cfg=None, seed: int = 0,
-             smooth: str = "hmm-ctc", lag: int = 5, echo=print) -> dict:
+             smooth: str = "hmm-ctc", lag: int = 20, echo=print) -> dict:
     from .continuous_metrics import continuous_report
     from .evaluate import resolve_weights
     from .stream import StreamRecognizer, open_source, run_stream

@@ -11,7 +11,8 @@ from .data import MMActivity, build_windows, hybrid_align, make_windows, window_
 from .metrics import classification_report
 from .train import load_checkpoint, predict_windows
 
-__all__ = ["resolve_weights", "resolve_hmm", "evaluate", "predict_sequence", "label_sequence", "windows_to_frames"]
+__all__ = ["resolve_weights", "resolve_hmm", "evaluate", "predict_sequence", "label_sequence", "windows_to_frames",
+           "continuous_sequences", "evaluate_continuous"]
 
 WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
 
@@ -146,3 +147,49 @@ def predict_sequence(seq, weights, *, window_s: float | None = None, stride_s: f
     """
     r = label_sequence(seq, weights, window_s=window_s, stride_s=stride_s)
     return r["frame_probs"], r["classes"]
+
+
+def continuous_sequences(weights, root=None, split: str = "Test", n: int = 30, seed: int = 1):
+    """The continuous test sequences for a model: a simulated dataset's ``continuous/``
+    recordings, or ``n`` sequences joined from MMActivity recordings of ``split``."""
+    _, meta = load_checkpoint(resolve_weights(weights))
+    d = meta["recipe"]["data"]
+    if d.get("dataset", "mmactivity") == "sim":
+        from .data.simdata import SimDataset
+
+        if root is None:
+            raise ValueError("give the simulated test dataset's directory")
+        ds = SimDataset(root)
+        return ds.load(ds.recordings("continuous"))
+    from .data.continuous import make_continuous
+
+    ds = MMActivity(root, near_field_m=d.get("near_field_m"))
+    return make_continuous(ds.load_split(split), n, seed=seed)
+
+
+def evaluate_continuous(weights, seqs, *, smoothers=("none", "hmm", "ctc", "hmm-ctc"), hmm=None,
+                        threshold: float = 0.6, min_steps: int = 3) -> dict:
+    """Continuous figures (:func:`robhar.continuous_metrics.continuous_report`) of every
+    smoother on labelled sequences; the model runs once per sequence."""
+    from .continuous_metrics import continuous_report
+    from .transition import smooth as run_smoother
+
+    model, meta = load_checkpoint(resolve_weights(weights))
+    if hmm is None and any(s.startswith("hmm") for s in smoothers):
+        hmm = resolve_hmm(weights)
+    names = np.array(meta["classes"])
+    runs = []
+    for seq in seqs:
+        probs, starts, L, _ = _window_posteriors(seq, model, meta)
+        runs.append((seq, probs, starts, L))
+    out = {}
+    for sm in smoothers:
+        truth, pred, ft = [], [], []
+        for seq, probs, starts, L in runs:
+            dec = run_smoother(probs, sm, hmm, threshold=threshold, min_steps=min_steps)
+            pred.append(names[windows_to_frames(dec, starts, L, seq.n_frames)])
+            truth.append(seq.frame_labels())
+            ft.append(seq.frame_t)
+        out[sm] = continuous_report(truth, pred, list(names), ft)
+    out["sequences"] = len(seqs)
+    return out

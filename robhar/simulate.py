@@ -18,6 +18,7 @@ Recordings are independent, so they are made in parallel processes, each seeded 
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -117,7 +118,8 @@ def simulate_dataset(cfg_path, out_dir, *, scenes: int = 20, activities=PAPER_AC
             done.append(simulate_one(j))
             bar.update()
     else:
-        with ProcessPoolExecutor(workers) as pool:
+        # spawn, not fork: a forked child inherits numba's and torch's thread pools half-made
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
             for r in pool.map(simulate_one, jobs):
                 done.append(r)
                 bar.update()

@@ -3,8 +3,8 @@
 ``frames -> sliding windows -> model -> online smoother -> events``. A
 :class:`StreamRecognizer` keeps the last ``L`` frames (each hybrid-aligned once, on
 arrival), runs the model every ``stride`` frames, feeds the window's posteriors to an
-online smoother (:class:`robhar.transition.Smoother`: fixed-lag Viterbi for the HMM
-ones) and turns the decisions into events:
+online smoother (:class:`robhar.transition.Smoother`: an online Viterbi that decides a
+window when the survivor paths merge, at most ``lag`` windows late, for the HMM ones) and turns the decisions into events:
 
 - ``{"type": "window", "t": ..., "raw": ..., "label": ..., "probs": {...}, "latency_ms": ...}``
   for every decided window (``t``: the window's centre time, the time its label is for);
@@ -53,14 +53,16 @@ class StreamRecognizer:
     hmm : HMM, optional
         Default: the one shipped beside the weights (for the HMM smoothers).
     lag : int
-        Fixed lag of the online Viterbi, in windows.
+        Most windows the online Viterbi may wait for its survivor paths to merge (20:
+        every decision on our continuous test sets equals offline Viterbi's; the typical
+        wait is 1 window, see RESULTS.md).
     stride_frames : int, optional
         Default: the model's training stride.
     fall_label : str
         The class that raises a fall alert.
     """
 
-    def __init__(self, weights, *, smooth: str = "hmm-ctc", hmm=None, lag: int = 5, stride_frames: int | None = None,
+    def __init__(self, weights, *, smooth: str = "hmm-ctc", hmm=None, lag: int = 20, stride_frames: int | None = None,
                  threshold: float = 0.6, min_steps: int = 3, fall_label: str = "falling",
                  features=FEATURES, seed: int = 0):
         self.model, self.meta = load_checkpoint(resolve_weights(weights))
@@ -89,6 +91,7 @@ class StreamRecognizer:
 
     def push(self, points: np.ndarray, t: float) -> list[dict]:
         """One frame's points ``(N, len(features))`` at time ``t`` (s); returns events."""
+        t0 = time.perf_counter()
         p = np.asarray(points, dtype=np.float32).reshape(-1, len(FEATURES) if points.size == 0 else points.shape[-1])
         a, e = hybrid_align(p, np.array([0, len(p)]), self.AS, columns=self.cols, rng=self.rng)
         self._frames.append((a[0], bool(e[0])))
@@ -97,7 +100,6 @@ class StreamRecognizer:
         self.now = float(t)
         if self.n_frames < self.L or (self.n_frames - self.L) % self.stride:
             return []
-        t0 = time.perf_counter()
         x = torch.from_numpy(np.stack([f[0] for f in self._frames])[None])
         m = torch.from_numpy(np.repeat(~np.array([f[1] for f in self._frames])[None, :, None], self.AS, axis=2))
         with torch.no_grad():
