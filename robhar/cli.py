@@ -205,7 +205,7 @@ def cmd_fit_hmm(args) -> int:
     from .evaluate import resolve_weights
     from .transition.fit import fit_hmm, save_hmm
 
-    hmm = fit_hmm(args.weights, args.data, emission_weight=args.emission_weight)
+    hmm = fit_hmm(args.weights, args.data, emission_weight=args.emission_weight, emission=args.emission)
     w = resolve_weights(args.weights)
     if args.out:
         out = Path(args.out)
@@ -385,6 +385,9 @@ def build_parser() -> argparse.ArgumentParser:
                "  robhar fit-hmm --weights runs/lpn/best.pt")
     fh.add_argument("--weights", required=True, help="checkpoint or shipped model name")
     fh.add_argument("--data", default=None, help="training data (default: the recipe's root)")
+    fh.add_argument("--emission", default="hybrid", choices=["hybrid", "confusion"],
+                    help="emissions: the posteriors over the class prior (hybrid, default) or the confusion "
+                         "matrix of the model on its training data")
     fh.add_argument("--emission-weight", type=float, default=1.0, help="weight of the classifier's scores")
     fh.add_argument("--out", default=None, help="output NAME_hmm.json (default: beside the weights)")
     fh.set_defaults(func=cmd_fit_hmm)

@@ -29,8 +29,8 @@ def training_label_sequences(meta: dict, root=None, *, n_continuous: int = 40, s
     return make_continuous(ds.load_split("Train"), n_continuous, seed=seed)
 
 
-def fit_hmm(weights, root=None, *, emission_weight: float = 1.0, alpha: float = 1.0, prior_weight: float = 20.0,
-            with_confusion: bool = True) -> HMM:
+def fit_hmm(weights, root=None, *, emission: str = "hybrid", emission_weight: float = 1.0, alpha: float = 1.0,
+            prior_weight: float = 20.0, with_confusion: bool = True) -> HMM:
     """Start, transition (and confusion) probabilities for ``weights``' classes, at its
     window stride, from its training data."""
     from ..data import build_windows
@@ -50,7 +50,7 @@ def fit_hmm(weights, root=None, *, emission_weight: float = 1.0, alpha: float = 
         np.add.at(conf, (ws.label, pred), 1)
     return estimate_hmm([s.frame_labels() for s in seqs], meta["classes"], frame_s=1.0 / rate,
                         step_frames=int(meta["stride_frames"]), alpha=alpha, prior_weight=prior_weight,
-                        confusion=conf, emission_weight=emission_weight)
+                        confusion=conf, emission=emission, emission_weight=emission_weight)
 
 
 def save_hmm(hmm: HMM, weights_path) -> Path:

@@ -6,7 +6,7 @@ import pytest
 
 from mmwave import RadarConfig
 from mmwave.errors import ConfigError
-from mmwave.mounting import ROBHAR_AREA, Mounting
+from mmwave.mounting import ROBHAR_AREA, ROBHAR_MOUNTING, Mounting
 from mmwave.sim import Scene, simulate_if
 from mmwave.sim.body import PARTS, Body, neutral_pose, part_index, scatterer_positions
 from mmwave.sim.human import Human, Script, Segment, Wall, random_script, walking_cycle_s
@@ -160,3 +160,43 @@ def test_micro_doppler_of_a_walk_matches_the_gait_model(paper_cfg_local):
     assert np.mean(np.abs(err) <= 2 * dv) > 0.8
     # and the envelope is the limbs': well above the torso speed
     assert np.median(env) > 1.8 * np.median(np.abs(torso))
+
+
+def test_robot_ego_motion_moves_static_clutter_and_is_compensated(paper_cfg_local):
+    """A static post seen from a robot driving at 0.5 m/s: Doppler -v cos(angle) in the
+    radar's points, about zero after floor_points' ego compensation."""
+    from mmwave.pipeline import Pipeline
+    from mmwave.sim.human import FloorPoints
+    from mmwave.sim.recording import floor_points
+
+    cfg = paper_cfg_local
+    m = Mounting(1.6, 20.0, ego_velocity_mps=(0.0, 0.5))
+    post = FloorPoints([[0.3, 3.5, 0.8]], [1.0], m, seed=0)
+    cube = simulate_if(cfg, Scene((), sources=[post]), n_frames=2, seed=0, leakage=None)
+    cloud = Pipeline(cfg)(cube)[1]
+    assert len(cloud.x) >= 1
+    i = int(np.argmax(cloud.snr_db))
+    pr = m.floor_to_radar(np.array([0.3, 3.5, 0.8]), t=0.1)
+    expected = m.ego_doppler_mps(pr)
+    dv = cfg.velocity_resolution_mps
+    assert abs(cloud.velocity[i] - expected) < dv and expected < -0.4
+    fp = floor_points(cloud, m, 0.1)
+    assert abs(fp[i, 3]) < dv
+    np.testing.assert_allclose(fp[i, :3], [0.3, 3.5, 0.8], atol=0.15)
+
+
+def test_recording_keeps_the_raw_cube_on_request(paper_cfg_local, tmp_path):
+    """The kept DCA1000 capture reads back and processes to the same points."""
+    from mmwave.io.dca1000 import read_dca1000
+    from mmwave.pipeline import Pipeline
+    from mmwave.sim.recording import SIM_PIPELINE, floor_points, simulate_recording
+
+    cfg = paper_cfg_local
+    sc = Script([Segment("walking", 1.0, 180.0)], start_xy=(0, 3.5), seed=0)
+    seq = simulate_recording(cfg, sc, seed=0, cube_path=tmp_path / "rec.bin", chunk_frames=4)
+    cube = read_dca1000(tmp_path / "rec.bin", cfg)
+    assert cube.shape[0] == seq.n_frames == 10
+    clouds = Pipeline(cfg, **SIM_PIPELINE)(cube)
+    again = np.concatenate([floor_points(c, ROBHAR_MOUNTING, t) for c, t in zip(clouds, seq.frame_t)])
+    np.testing.assert_allclose(again, seq.points, atol=1e-5)
+    assert list(np.unique(seq.frame_label)) == ["walking"] and str(seq.extra["frame"]) == "floor"

@@ -172,3 +172,15 @@ def test_continuous_metrics_by_hand():
     # transition frames are ignored
     rep2 = continuous_report(["a", "transition", "b"], ["a", "a", "b"], ("a", "b"))
     assert rep2["frames"] == 2 and rep2["frame_accuracy"] == 100.0
+
+
+def test_confusion_emissions_follow_the_matrix():
+    cm = np.array([[90, 10, 0], [5, 80, 15], [0, 10, 90]])
+    h = estimate_hmm([np.array(["walk"] * 20 + ["lie"] * 20)], CLASSES, frame_s=0.1, confusion=cm,
+                     emission="confusion")
+    p = np.array([[0.7, 0.2, 0.1], [0.1, 0.1, 0.8]])
+    E = h.log_emissions(p)  # observation = arg-max: column of the (smoothed) confusion matrix
+    np.testing.assert_allclose(np.exp(E[0]), (cm[:, 0] + 1) / (cm + 1).sum(1))
+    np.testing.assert_allclose(np.exp(E[1]), (cm[:, 2] + 1) / (cm + 1).sum(1))
+    with pytest.raises(ValueError, match="confusion matrix"):
+        estimate_hmm([np.array(["walk"] * 3)], CLASSES, frame_s=0.1, emission="confusion").log_emissions(p)
