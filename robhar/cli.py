@@ -157,12 +157,18 @@ def cmd_evaluate(args) -> int:
 
         seqs = continuous_sequences(args.weights, args.data, args.split, n=args.continuous)
         rep = evaluate_continuous(args.weights, seqs)
+        rows = ["none", "hmm", "ctc", "hmm-ctc"]
+        if args.ctc_head:
+            from .transition.ctc_train import evaluate_ctc_head
+
+            rep["ctc-head"] = evaluate_ctc_head(args.ctc_head, seqs)
+            rows.append("ctc-head")
         if args.json:
             Path(args.json).parent.mkdir(parents=True, exist_ok=True)
             Path(args.json).write_text(json.dumps(rep, indent=1))
         print(f"{rep['sequences']} continuous sequences")
         print("smoothing  frame-acc  frame-macroF1  edit   F1@10  F1@25  F1@50  segments/true")
-        for k in ("none", "hmm", "ctc", "hmm-ctc"):
+        for k in rows:
             r = rep[k]
             print(f"{k:9s}  {r['frame_accuracy']:8.2f}  {r['frame_macro_f1']:13.2f}  {r['edit']:5.1f}  "
                   f"{r['f1@10']:5.1f}  {r['f1@25']:5.1f}  {r['f1@50']:5.1f}  {r['over_segmentation']:6.2f}")
@@ -265,6 +271,20 @@ def cmd_simulate_dataset(args) -> int:
     return 0
 
 
+def cmd_train_ctc(args) -> int:
+    from .evaluate import resolve_weights
+    from .train import load_checkpoint
+    from .transition.ctc_train import train_ctc_head
+    from .transition.fit import training_label_sequences
+
+    _, meta = load_checkpoint(resolve_weights(args.weights))
+    seqs = training_label_sequences(meta, args.data, n_continuous=args.sequences, joined=True)
+    r = train_ctc_head(args.weights, seqs, args.out, crop_s=args.crop, epochs=args.epochs, steps=args.steps,
+                       seed=args.seed)
+    print(f"wrote {r['file']}; final CTC loss {r['history'][-1]['ctc_loss']:.3f}")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .demo import run_demo
 
@@ -352,6 +372,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--continuous", type=int, nargs="?", const=30, default=None,
                     help="continuous recognition instead: every smoother on N sequences joined from the split's "
                          "recordings (MMActivity; default 30) or a simulated dataset's continuous/ ones")
+    ev.add_argument("--ctc-head", default=None,
+                    help="with --continuous: also a CTC-trained frame head (robhar train-ctc), as 'ctc-head'")
     ev.add_argument("--json", help="write the report here")
     ev.add_argument("--confusion", help="write the confusion matrix PNG here")
     ev.set_defaults(func=cmd_evaluate)
@@ -419,6 +441,24 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--seed", type=int, default=0, help="sim: seed")
     sm.add_argument("--out", default=None, help="events as JSON lines")
     sm.set_defaults(func=cmd_stream)
+    tc = sub.add_parser(
+        "train-ctc", formatter_class=fmt, help="train a frame-level head with CTC on continuous sequences",
+        description="The CTC route for whole sequences: the trained window model's LPN and BiLiteLSTM with a "
+                    "per-frame head of classes + blank, trained with torch.nn.CTCLoss on random crops of the "
+                    "training data's continuous sequences (a simulated dataset's, or ones joined from "
+                    "MMActivity's Train split). Evaluate with `robhar evaluate --continuous --ctc-head FILE`.",
+        epilog="examples:\n  robhar train-ctc --weights sim --data sim/train --out runs/sim_ctc.pt\n"
+               "  robhar train-ctc --weights mmactivity --sequences 200 --out runs/mma_ctc.pt")
+    tc.add_argument("--weights", required=True, help="the window model to start from")
+    tc.add_argument("--data", default=None, help="training data (default: the model's recipe root)")
+    tc.add_argument("--out", required=True, help="output checkpoint")
+    tc.add_argument("--crop", type=float, default=6.0, help="crop length in seconds (default 6)")
+    tc.add_argument("--epochs", type=int, default=15)
+    tc.add_argument("--steps", type=int, default=60, help="batches per epoch (default 60)")
+    tc.add_argument("--sequences", type=int, default=200,
+                    help="continuous sequences to join from the training recordings (default 200)")
+    tc.add_argument("--seed", type=int, default=0)
+    tc.set_defaults(func=cmd_train_ctc)
     from .demo import DEMO_SCRIPT
 
     dm = sub.add_parser(

@@ -12,16 +12,23 @@ from .hmm import HMM, estimate_hmm
 __all__ = ["training_label_sequences", "fit_hmm", "save_hmm"]
 
 
-def training_label_sequences(meta: dict, root=None, *, n_continuous: int = 40, seed: int = 0):
+def training_label_sequences(meta: dict, root=None, *, n_continuous: int = 40, seed: int = 0, joined: bool = False):
     """Labelled point-cloud sequences of the model's *training* data: a simulated
-    dataset's discrete and continuous recordings, or continuous sequences joined from
-    MMActivity's Train recordings."""
+    dataset's discrete and continuous recordings (with ``joined``, also ``n_continuous``
+    sequences joined from pieces of the discrete ones), or ``n_continuous`` sequences
+    joined from MMActivity's Train recordings."""
     d = meta["recipe"]["data"]
     if d.get("dataset", "mmactivity") == "sim":
         from ..data.simdata import SimDataset
 
         ds = SimDataset(root or d["root"])
-        return ds.load(ds.recordings("continuous")) + ds.load(ds.recordings("discrete", meta["classes"]))
+        seqs = ds.load(ds.recordings("continuous"))
+        discrete = ds.load(ds.recordings("discrete", meta["classes"]))
+        if joined:  # more activity changes than the few continuous scenes hold
+            from ..data.continuous import make_continuous
+
+            seqs += make_continuous(discrete, n_continuous, pieces=(3, 6), piece_s=(2.0, 5.0), seed=seed)
+        return seqs + discrete
     from ..data import MMActivity
     from ..data.continuous import make_continuous
 

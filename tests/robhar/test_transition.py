@@ -184,3 +184,53 @@ def test_confusion_emissions_follow_the_matrix():
     np.testing.assert_allclose(np.exp(E[1]), (cm[:, 2] + 1) / (cm + 1).sum(1))
     with pytest.raises(ValueError, match="confusion matrix"):
         estimate_hmm([np.array(["walk"] * 3)], CLASSES, frame_s=0.1, emission="confusion").log_emissions(p)
+
+
+def _two_activity_sequences(n=4, seed=0):
+    """Synthetic continuous recordings at 10 Hz: a still cluster ('standing') and a cluster
+    moving away ('walking') in alternating stretches."""
+    from mmwave.io.pointcloud import PointCloudSequence
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        labels = np.repeat(["standing", "walking", "standing", "walking"], rng.integers(15, 30, 4))
+        clouds = []
+        for i, lab in enumerate(labels):
+            k = int(rng.integers(8, 20))
+            p = rng.normal(0, 0.15, (k, 5)).astype(np.float32)
+            p[:, 1] += 3.0
+            p[:, 2] += 1.0
+            if lab == "walking":
+                p[:, 3] += 1.2
+                p[:, 1] += 0.05 * (i % 20)
+            clouds.append(p)
+        off = np.concatenate([[0], np.cumsum([len(c) for c in clouds])])
+        out.append(PointCloudSequence(np.concatenate(clouds), off, np.arange(len(labels)) * 0.1,
+                                      frame_label=labels))
+    return out
+
+
+def test_ctc_trained_frame_head_learns_and_decodes(tmp_path):
+    torch = pytest.importorskip("torch")
+    from robhar.evaluate import resolve_weights
+    from robhar.models.frames import LPNBiLiLSTMFrames
+    from robhar.train import load_checkpoint
+    from robhar.transition.ctc_train import decode_sequence, load_ctc_head, train_ctc_head
+
+    window, meta = load_checkpoint(resolve_weights("sim"))
+    head = LPNBiLiLSTMFrames.from_window_model(window, meta["params"])
+    for k, v in window.state_dict().items():
+        if k.startswith(("lpn.", "rnn.")):
+            assert torch.equal(head.state_dict()[k], v)
+    x = torch.randn(2, 15, 64, 4)
+    assert head.eval()(x).shape == (2, 15, 6)  # 5 classes + blank
+    seqs = _two_activity_sequences()
+    r = train_ctc_head("sim", seqs, tmp_path / "ctc.pt", crop_s=4.0, epochs=4, steps=6, batch_size=4, lr=3e-3,
+                       progress=False)
+    losses = [h["ctc_loss"] for h in r["history"]]
+    assert losses[-1] < losses[0]
+    model, m2 = load_ctc_head(tmp_path / "ctc.pt")
+    d = decode_sequence(model, m2, seqs[0])
+    assert d["log_probs"].shape == (seqs[0].n_frames, 6) and len(d["frame_labels"]) == seqs[0].n_frames
+    assert set(d["tokens"]) <= set(m2["classes"])
