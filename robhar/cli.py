@@ -237,7 +237,8 @@ def cmd_stream(args) -> int:
         elif ev["type"] == "fall_alert":
             print(f"{ev['t']:8.2f} s  FALL ALERT (confidence {ev['confidence']:.2f}, raised at {ev['decided_at']:.2f} s)")
 
-    frames = open_source(args.source, cfg=args.cfg, mounting=mount, realtime=args.realtime, seed=args.seed)
+    frames = open_source(args.source, cfg=args.cfg, mounting=mount, realtime=args.realtime, seed=args.seed,
+                         cli_port=args.cli_port, idle_s=args.idle_timeout)
     summary = run_stream(rec, frames, out=args.out, echo=echo, max_frames=args.max_frames)
     lat = summary["latency_ms"]
     if lat["windows"]:
@@ -424,7 +425,8 @@ def build_parser() -> argparse.ArgumentParser:
                "  robhar stream --source replay:rec.npz --weights mmactivity --smooth none\n"
                "  robhar stream --source capture:adc.bin --cfg cfg/radar/robhar_3x4.cfg --mounting robhar "
                "--weights sim\n"
-               "  robhar stream --source uart:/dev/ttyACM1 --mounting 1.6,20 --weights sim")
+               "  robhar stream --source uart:/dev/ttyACM1 --cli-port /dev/ttyACM0 --cfg my.cfg --mounting 1.6,20 "
+               "--weights sim")
     sm.add_argument("--source", required=True, help="uart:PORT | capture:FILE | replay:SEQ.npz | sim:SCRIPT")
     sm.add_argument("--weights", required=True, help="checkpoint or shipped model name")
     sm.add_argument("--smooth", default="hmm-ctc", choices=["none", "hmm", "ctc", "hmm-ctc"])
@@ -433,9 +435,12 @@ def build_parser() -> argparse.ArgumentParser:
                          "when the survivor paths merge, typically 1 to 2 windows late)")
     sm.add_argument("--threshold", type=float, default=0.6, help="CTC blank threshold (default 0.6)")
     sm.add_argument("--min-steps", type=int, default=3, help="windows to confirm a new activity (default 3)")
-    sm.add_argument("--cfg", default=None, help="radar .cfg (capture: and sim: sources)")
+    sm.add_argument("--cfg", default=None, help="radar .cfg (capture: and sim: sources; uart: frame period)")
+    sm.add_argument("--cli-port", default=None, help="uart: the CLI port; sends --cfg and starts the radar first")
     sm.add_argument("--mounting", default=None,
                     help="radar points to the floor frame: 'robhar' (1.6 m, 20 deg) or 'HEIGHT,PITCH'")
+    sm.add_argument("--idle-timeout", type=float, default=5.0,
+                    help="uart: stop when no byte has arrived for this many seconds (default 5)")
     sm.add_argument("--realtime", action="store_true", help="replay: pace frames at their recorded times")
     sm.add_argument("--max-frames", type=int, default=None, help="stop after N frames")
     sm.add_argument("--seed", type=int, default=0, help="sim: seed")

@@ -164,10 +164,19 @@ def _mounting(spec):
     return Mounting(h, p)
 
 
-def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False, seed: int = 0):
+class _Cloud:
+    def __init__(self, d):
+        for k, v in d.items():
+            setattr(self, k, np.asarray(v, np.float32))
+
+
+def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False, seed: int = 0, cli_port=None,
+                idle_s: float = 5.0):
     """Yield ``(t, points (N, 5), truth or None)`` frames from a source spec (see the
     module docstring). ``mounting`` (a :class:`mmwave.mounting.Mounting`) converts
-    radar-frame points to the floor frame."""
+    radar-frame points to the floor frame. For ``uart:``, ``cli_port`` with ``cfg``
+    configures and starts the radar first; frame times come from the frame numbers; the
+    stream ends when nothing has arrived for ``idle_s`` seconds."""
     from mmwave.sim.recording import floor_points
 
     kind, _, arg = source.partition(":")
@@ -233,23 +242,23 @@ def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False,
     elif kind == "uart":
         import serial
 
-        from mmwave.io.uart import SerialFrameReader, frame_points
+        from mmwave import RadarConfig
+        from mmwave.io.uart import SerialFrameReader, frame_points, send_cfg
 
+        period = RadarConfig.from_ti_cfg(cfg).frame_period_s if cfg else 0.1
+        if cli_port is not None:  # configure and start the radar first (each line waits for Done)
+            if cfg is None:
+                raise ValueError("--cli-port needs the --cfg to send")
+            with serial.Serial(cli_port, 115200, timeout=0.05) as cli:
+                send_cfg(cli, [ln for ln in Path(cfg).read_text().splitlines()])
         port = serial.Serial(arg, 921600, timeout=0.05)
         reader = SerialFrameReader(port).start()
-        t0 = None
+        first = None
         try:
-            for fr in reader.frames():
-                d = frame_points(fr)
-                t0 = time.monotonic() if t0 is None else t0
-
-                class _C:
-                    pass
-
-                c = _C()
-                for k, v in d.items():
-                    setattr(c, k, np.asarray(v, np.float32))
-                yield time.monotonic() - t0, conv(c, time.monotonic() - t0), None
+            for fr in reader.frames(idle_s=idle_s):
+                first = fr.frame_number if first is None else first
+                t = (fr.frame_number - first) * period
+                yield t, conv(_Cloud(frame_points(fr)), t), None
         finally:
             reader.stop()
             port.close()

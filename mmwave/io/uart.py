@@ -415,15 +415,20 @@ class SerialFrameReader:
                 self.parser.stats.queue_overflow_chunks += 1
         self._eof.set()
 
-    def frames(self, timeout: float = 0.1):
-        """Yield parsed frames until the source ends or ``stop()`` is called."""
+    def frames(self, timeout: float = 0.1, idle_s: float | None = None):
+        """Yield parsed frames until the source ends, ``stop()`` is called or, with
+        ``idle_s``, no byte has arrived for that long (a radar that stopped sending)."""
+        last = time.monotonic()
         while True:
             try:
                 data = self.q.get(timeout=timeout)
             except queue.Empty:
                 if self._eof.is_set():
                     return
+                if idle_s is not None and time.monotonic() - last > idle_s:
+                    return
                 continue
+            last = time.monotonic()
             yield from self.parser.feed(data)
 
     def stop(self):

@@ -77,13 +77,18 @@ def prefix_beam_search(probs_blank: np.ndarray, beam: int = 8) -> list[int]:
     return list(best)
 
 
-def frames_from_decoding(step_labels: np.ndarray, blank: int, *, min_steps: int = 1) -> np.ndarray:
+def frames_from_decoding(step_labels: np.ndarray, blank: int, *, min_steps: int = 1, fill: str = "split") -> np.ndarray:
     """Per-step labels ``(T,)`` with every blank given to a neighbouring activity.
 
     ``step_labels``: the per-step arg-max with ``blank`` for blank. Runs of an activity
     shorter than ``min_steps`` turn blank first; a blank stretch is split in the middle
-    between the activities on either side (at the ends, the one side there is).
+    between the activities on either side (``fill="split"``, for the blank placeholder,
+    whose blanks sit on the transitions) or continues the activity before it
+    (``fill="left"``, for a CTC-trained head, whose one-step spikes mark where an
+    activity starts); at the ends, the one side there is.
     """
+    if fill not in ("split", "left"):
+        raise ValueError(f"fill must be 'split' or 'left', found {fill!r}")
     a = np.asarray(step_labels).astype(np.int64).copy()
     T = len(a)
     if T == 0:
@@ -112,6 +117,8 @@ def frames_from_decoding(step_labels: np.ndarray, blank: int, *, min_steps: int 
         if left is None:
             a[i:j] = right
         elif right is None:
+            a[i:j] = left
+        elif fill == "left":
             a[i:j] = left
         else:
             mid = (i + j) // 2

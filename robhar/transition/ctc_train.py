@@ -7,7 +7,9 @@ activity sequence (runs of frame labels, ``transition`` frames left out) -- CTC 
 where the activities are. The backbone starts from the trained window model (its LPN
 and BiLiteLSTM), SPCA augments every crop, the loss is ``CTCLoss`` with the blank last.
 Decoding is best path or prefix beam search; the tokens go back onto frames by
-:func:`.ctc.frames_from_decoding` (each blank stretch split between its neighbours).
+:func:`.ctc.frames_from_decoding` with ``fill="left"``: a trained CTC head emits a
+one-frame spike where an activity starts and blank elsewhere, so a blank stretch
+continues the activity before it.
 """
 
 from __future__ import annotations
@@ -141,7 +143,7 @@ def decode_sequence(model, meta, seq, *, beam: int = 0, min_frames: int = 1) -> 
     tokens, best = greedy_decode(p)
     if beam:
         tokens = prefix_beam_search(p, beam=beam)
-    frames = frames_from_decoding(best, p.shape[1] - 1, min_steps=min_frames)
+    frames = frames_from_decoding(best, p.shape[1] - 1, min_steps=min_frames, fill="left")
     names = np.array(list(meta["classes"]) + ["blank"])
     return {"log_probs": logp, "tokens": [meta["classes"][t] for t in tokens], "frame_labels": names[frames]}
 

@@ -143,3 +143,21 @@ def test_demo_writes_the_timeline_and_report(tmp_path, capsys):
     assert rep["latency_ms"]["p50"] < 1e3 * rep["stride_s"]
     out = capsys.readouterr().out
     assert "walking" in out and "latency per window" in out
+
+
+def test_stream_from_the_uart_demo_emulator(repo, tmp_path, capsys):
+    """uart: source on a pty device that answers the CLI and streams demo frames."""
+    pytest.importorskip("serial")
+    from mmwave.io.uart import DemoEmulator
+    from robhar.cli import main
+
+    with DemoEmulator(frame_period_s=0.01, max_frames=40, seed=1) as dev:
+        rc = main(["stream", "--source", f"uart:{dev.data_path}", "--cli-port", dev.cli_path, "--cfg",
+                   str(repo / "cfg/radar/robhar_3x4.cfg"), "--mounting", "robhar", "--weights", "sim",
+                   "--max-frames", "40", "--out", str(tmp_path / "ev.jsonl")])
+        assert dev.commands[-1] == "sensorStart"
+    assert rc == 0
+    ev = [json.loads(x) for x in (tmp_path / "ev.jsonl").read_text().splitlines()]
+    wins = [e for e in ev if e["type"] == "window"]
+    assert len(wins) == (40 - 15) // 2 + 1
+    assert wins[1]["t"] - wins[0]["t"] == pytest.approx(0.2)  # frame numbers x the cfg's 100 ms
