@@ -86,7 +86,10 @@ class StreamRecognizer:
         self._fall_conf = 0.0
         self.latencies_ms: list[float] = []
         self.now = 0.0
-        with torch.no_grad():  # the first call pays for allocations; not a window's latency
+        # first calls pay for compilation and allocations: not a window's latency
+        hybrid_align(np.zeros((3, len(features)), np.float32), np.array([0, 3]), self.AS, columns=self.cols,
+                     rng=np.random.default_rng(0))
+        with torch.no_grad():
             self.model(torch.zeros(1, self.L, self.AS, len(self.cols)), torch.ones(1, self.L, self.AS, dtype=torch.bool))
 
     def push(self, points: np.ndarray, t: float) -> list[dict]:
