@@ -6,8 +6,10 @@ arrival), runs the model every ``stride`` frames, feeds the window's posteriors 
 online smoother (:class:`robhar.transition.Smoother`: an online Viterbi that decides a
 window when the survivor paths merge, at most ``lag`` windows late, for the HMM ones) and turns the decisions into events:
 
-- ``{"type": "window", "t": ..., "raw": ..., "label": ..., "probs": {...}, "latency_ms": ...}``
-  for every decided window (``t``: the window's centre time, the time its label is for);
+- ``{"type": "window", "t": ..., "raw": ..., "label": ..., "probs": {...}, "decided_at": ...,
+  "latency_ms": ...}`` for every decided window (``t``: the window's centre time, the
+  time its label is for; ``decided_at``: the stream time of the decision;
+  ``latency_ms``: the compute time of the frame that brought it);
 - ``{"type": "activity", "t": ..., "label": ..., "previous": ...}`` when the smoothed
   activity changes;
 - ``{"type": "fall_alert", "t": ..., "confidence": ..., "decided_at": ...}`` when it
@@ -73,6 +75,7 @@ class StreamRecognizer:
         self.L = int(self.meta["window_frames"])
         self.stride = int(stride_frames or self.meta["stride_frames"])
         self.AS = int(self.meta["align"])
+        self.features = tuple(features)
         self.cols = [list(features).index(f) for f in self.meta["features"]]
         self.smoother = Smoother(smooth, hmm, lag=lag, threshold=threshold, min_steps=min_steps)
         self.fall = fall_label
@@ -95,7 +98,12 @@ class StreamRecognizer:
     def push(self, points: np.ndarray, t: float) -> list[dict]:
         """One frame's points ``(N, len(features))`` at time ``t`` (s); returns events."""
         t0 = time.perf_counter()
-        p = np.asarray(points, dtype=np.float32).reshape(-1, len(FEATURES) if points.size == 0 else points.shape[-1])
+        p = np.asarray(points, dtype=np.float32)
+        if p.size == 0:
+            p = p.reshape(0, len(self.features))
+        if p.ndim != 2 or p.shape[1] != len(self.features):
+            raise ValueError(f"frame at t={t}: points must be (N, {len(self.features)}) with columns "
+                             f"{self.features}, found shape {p.shape}")
         a, e = hybrid_align(p, np.array([0, len(p)]), self.AS, columns=self.cols, rng=self.rng)
         self._frames.append((a[0], bool(e[0])))
         self._times.append(float(t))
@@ -129,7 +137,8 @@ class StreamRecognizer:
             lab = self.classes[s]
             fall_p = float(probs[self.classes.index(self.fall)]) if self.fall in self.classes else 0.0
             out.append({"type": "window", "t": round(centre, 3), "raw": raw, "label": lab,
-                        "probs": {c: round(float(v), 4) for c, v in zip(self.classes, probs)}})
+                        "probs": {c: round(float(v), 4) for c, v in zip(self.classes, probs)},
+                        "decided_at": round(self.now, 3)})
             if lab != self.current:
                 out.append({"type": "activity", "t": round(centre, 3), "label": lab, "previous": self.current})
                 if lab == self.fall:
