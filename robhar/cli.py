@@ -281,7 +281,7 @@ def cmd_train_ctc(args) -> int:
     _, meta = load_checkpoint(resolve_weights(args.weights))
     seqs = training_label_sequences(meta, args.data, n_continuous=args.sequences, joined=True)
     r = train_ctc_head(args.weights, seqs, args.out, crop_s=args.crop, epochs=args.epochs, steps=args.steps,
-                       seed=args.seed)
+                       lr=args.lr, seed=args.seed)
     print(f"wrote {r['file']}; final CTC loss {r['history'][-1]['ctc_loss']:.3f}")
     return 0
 
@@ -462,6 +462,7 @@ def build_parser() -> argparse.ArgumentParser:
     tc.add_argument("--steps", type=int, default=60, help="batches per epoch (default 60)")
     tc.add_argument("--sequences", type=int, default=200,
                     help="continuous sequences to join from the training recordings (default 200)")
+    tc.add_argument("--lr", type=float, default=1e-3, help="AdamW learning rate (default 1e-3)")
     tc.add_argument("--seed", type=int, default=0)
     tc.set_defaults(func=cmd_train_ctc)
     from .demo import DEMO_SCRIPT
