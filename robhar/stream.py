@@ -216,26 +216,15 @@ def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False,
     elif kind == "sim":
         from mmwave import RadarConfig
         from mmwave.mounting import ROBHAR_MOUNTING
-        from mmwave.pipeline import Pipeline
-        from mmwave.sim import Scene, simulate_if
-        from mmwave.sim.human import FloorPoints, Human, random_script
-        from mmwave.sim.recording import SIM_PIPELINE
+        from mmwave.sim.human import random_script
+        from mmwave.sim.recording import simulated_frames
 
         if cfg is None:
             raise ValueError("sim: sources need the radar --cfg")
-        config = RadarConfig.from_ti_cfg(cfg)
-        mount = mounting or ROBHAR_MOUNTING
-        rng = np.random.default_rng(seed)
         items = parse_script(arg)
         script = random_script([a for a, _ in items], durations=[d for _, d in items], seed=seed)
-        scene = Scene((), sources=[Human(script, mount, seed=seed), FloorPoints.random_room(6, mount, seed=seed)])
-        chain = Pipeline(config, **SIM_PIPELINE)
-        n = int(script.duration_s / config.frame_period_s)
-        for f in range(n):
-            cube = simulate_if(config, scene, n_frames=1, start_frame=f, seed=rng.integers(2 ** 31))
-            t = f * config.frame_period_s
-            cloud = chain(cube)[0]
-            yield t, floor_points(cloud, mount, t), str(script.labels([t + 0.5 * config.frame_active_time_s])[0])
+        yield from simulated_frames(RadarConfig.from_ti_cfg(cfg), script, mounting=mounting or ROBHAR_MOUNTING,
+                                    room_points=6, chunk_frames=1, seed=seed)
     elif kind == "capture":
         from mmwave import RadarConfig
         from mmwave.io.dca1000 import iter_frames

@@ -19,7 +19,7 @@ from .human import FloorPoints, Human, Script, Wall
 from .if_signal import Leakage, simulate_if
 from .scene import Scene
 
-__all__ = ["SIM_PIPELINE", "simulate_recording", "floor_points"]
+__all__ = ["SIM_PIPELINE", "simulated_frames", "simulate_recording", "floor_points"]
 
 #: chain settings for simulated people: every CFAR cell above threshold becomes a point
 #: (no peak grouping), which gives 15 to 40 points a frame for a walking person, about
@@ -41,18 +41,15 @@ def floor_points(cloud, mounting: Mounting, t: float, *, compensate_ego: bool = 
     return np.column_stack([P, vel, np.asarray(cloud.snr_db, dtype=float)]).astype(np.float32)
 
 
-def simulate_recording(config: RadarConfig, script: Script, *, mounting: Mounting = ROBHAR_MOUNTING,
-                       room_points: int = 8, wall: Wall | None = None, occlusion: bool = True,
-                       noise_rms: float = 8.0, leakage: bool = True, compensate_ego: bool = True,
-                       pipeline: Pipeline | None = None, chunk_frames: int = 10, seed=None,
-                       cube_path=None, label: str | None = None) -> PointCloudSequence:
-    """Simulate ``script`` seen by the radar of ``config`` on ``mounting``.
-
-    Returns a sequence of points ``x, y, z, velocity, snr_db`` in the floor frame (one
-    frame per ``framePeriodicity``), ``frame_label`` from the script at each frame's
-    middle, ``label`` if given, and in ``extra``: the script's timeline and the
-    mounting. ``cube_path`` also writes the raw cube as a DCA1000 capture.
-    """
+def simulated_frames(config: RadarConfig, script: Script, *, mounting: Mounting = ROBHAR_MOUNTING,
+                     room_points: int = 8, wall: Wall | None = None, occlusion: bool = True,
+                     noise_rms: float = 8.0, leakage: bool = True, compensate_ego: bool = True,
+                     pipeline: Pipeline | None = None, chunk_frames: int = 10, seed=None, cube_path=None):
+    """Yield ``(t, points (N, 5) floor frame, label)`` frame by frame: the scene of
+    ``script`` (the person, up to ``room_points`` pieces of furniture, an optional wall)
+    simulated ``chunk_frames`` frames at a time and run through the chain. The label is
+    the script's at the frame's middle. ``cube_path`` also writes the raw cube as a
+    DCA1000 capture."""
     rng = np.random.default_rng(seed)
     n_frames = int(np.floor(script.duration_s / config.frame_period_s))
     if n_frames < 1:
@@ -66,8 +63,7 @@ def simulate_recording(config: RadarConfig, script: Script, *, mounting: Mountin
     chain = pipeline or Pipeline(config, **SIM_PIPELINE)
     leak = Leakage(seed=int(rng.integers(2 ** 31))) if leakage else None
     frame_t = np.arange(n_frames) * config.frame_period_s
-    mid = frame_t + 0.5 * config.frame_active_time_s
-    rows, counts = [], []
+    labels = script.labels(frame_t + 0.5 * config.frame_active_time_s)
     writer = None
     if cube_path is not None:
         from ..io.dca1000 import encode_frames
@@ -81,15 +77,29 @@ def simulate_recording(config: RadarConfig, script: Script, *, mounting: Mountin
             if writer is not None:
                 writer.write(encode_frames(cube, config).tobytes())
             for i, cloud in enumerate(chain(cube)):
-                p = floor_points(cloud, mounting, frame_t[f0 + i], compensate_ego=compensate_ego)
-                rows.append(p)
-                counts.append(len(p))
+                t = frame_t[f0 + i]
+                yield float(t), floor_points(cloud, mounting, t, compensate_ego=compensate_ego), str(labels[f0 + i])
     finally:
         if writer is not None:
             writer.close()
+
+
+def simulate_recording(config: RadarConfig, script: Script, *, mounting: Mounting = ROBHAR_MOUNTING,
+                       label: str | None = None, **options) -> PointCloudSequence:
+    """Simulate ``script`` seen by the radar of ``config`` on ``mounting``
+    (``options``: those of :func:`simulated_frames`).
+
+    Returns a sequence of points ``x, y, z, velocity, snr_db`` in the floor frame (one
+    frame per ``framePeriodicity``), ``frame_label`` from the script at each frame's
+    middle, ``label`` if given, and in ``extra``: the script's timeline and the
+    mounting.
+    """
+    frames = list(simulated_frames(config, script, mounting=mounting, **options))
+    counts = [len(p) for _, p, _ in frames]
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    points = np.concatenate(rows) if rows else np.zeros((0, len(FEATURES)), np.float32)
+    points = np.concatenate([p for _, p, _ in frames]) if frames else np.zeros((0, len(FEATURES)), np.float32)
     extra = {"timeline": np.array([f"{a:.3f},{b:.3f},{k}" for a, b, k in script.timeline]),
              "mounting": np.array([mounting.height_m, mounting.pitch_deg, *mounting.ego_velocity_mps]),
              "frame": np.array("floor")}
-    return PointCloudSequence(points, offsets, frame_t, FEATURES, label, script.labels(mid), extra)
+    return PointCloudSequence(points, offsets, np.array([t for t, _, _ in frames]), FEATURES, label,
+                              np.array([lab for _, _, lab in frames]), extra)

@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..continuous_metrics import segments
+
 __all__ = ["HMM", "estimate_hmm", "viterbi", "forward_filter", "OnlineViterbi", "TRANSITION"]
 
 TRANSITION = "transition"
@@ -69,17 +71,6 @@ class HMM:
                    float(d.get("emission_weight", 1.0)), float(d.get("step_s", 0.2)))
 
 
-def _runs(labels):
-    """(label, length) runs of a 1-D label sequence."""
-    labels = np.asarray(labels)
-    if len(labels) == 0:
-        return []
-    cut = np.flatnonzero(labels[1:] != labels[:-1]) + 1
-    starts = np.concatenate([[0], cut])
-    ends = np.concatenate([cut, [len(labels)]])
-    return [(labels[a], b - a) for a, b in zip(starts, ends)]
-
-
 def estimate_hmm(sequences, classes, *, frame_s: float, step_frames: int = 1, alpha: float = 1.0,
                  prior_weight: float = 20.0, confusion=None, emission: str = "hybrid",
                  emission_weight: float = 1.0, classifier_prior="balanced") -> HMM:
@@ -119,8 +110,8 @@ def estimate_hmm(sequences, classes, *, frame_s: float, step_frames: int = 1, al
         start[sub[0]] += 1
         np.add.at(trans, (sub[:-1], sub[1:]), 1)
         np.add.at(frames, np.array([idx[x] for x in lab]), 1)
-        for c, n in _runs(np.array([idx[x] for x in lab])):
-            durations[c].append(n * frame_s)
+        for c, a, b in segments(np.array([idx[x] for x in lab])):
+            durations[c].append((b - a) * frame_s)
     step_s = frame_s * step_frames
     mean_d = np.array([np.mean(d) if d else 5.0 for d in durations])
     stay = np.exp(-step_s / np.maximum(mean_d, step_s))
