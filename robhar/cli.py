@@ -293,6 +293,17 @@ def cmd_demo(args) -> int:
     return 0
 
 
+def _smoothing_args(p, default: str) -> None:
+    p.add_argument("--smooth", default=default, choices=["none", "hmm", "ctc", "hmm-ctc"],
+                   help=f"transition smoothing of the window decisions (default {default}; the HMM ones use "
+                        "the HMM shipped beside the weights, see fit-hmm)")
+    p.add_argument("--threshold", type=float, default=0.6,
+                   help="CTC blank: windows whose top posterior is below this count as blank (default 0.6)")
+    p.add_argument("--min-steps", type=int, default=3,
+                   help="shortest activity run kept, in windows; online, the windows that confirm a new "
+                        "activity (default 3)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     fmt = argparse.RawDescriptionHelpFormatter
     p = argparse.ArgumentParser(
@@ -390,12 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--window", type=float, default=None, help="window in seconds (default: the model's)")
     pr.add_argument("--stride", type=float, default=None, help="stride in seconds (default: the model's)")
     pr.add_argument("--out", required=True, help="CSV: frame,time_s,label,p_<class>...")
-    pr.add_argument("--smooth", default="none", choices=["none", "hmm", "ctc", "hmm-ctc"],
-                    help="transition smoothing of the window decisions (default none; the HMM ones use "
-                         "the HMM shipped beside the weights, see fit-hmm)")
-    pr.add_argument("--threshold", type=float, default=0.6,
-                    help="CTC blank: windows whose top posterior is below this count as blank (default 0.6)")
-    pr.add_argument("--min-steps", type=int, default=3, help="shortest activity run kept, in windows (default 3)")
+    _smoothing_args(pr, "none")
     pr.set_defaults(func=cmd_predict)
 
     fh = sub.add_parser(
@@ -429,12 +435,10 @@ def build_parser() -> argparse.ArgumentParser:
                "--weights sim")
     sm.add_argument("--source", required=True, help="uart:PORT | capture:FILE | replay:SEQ.npz | sim:SCRIPT")
     sm.add_argument("--weights", required=True, help="checkpoint or shipped model name")
-    sm.add_argument("--smooth", default="hmm-ctc", choices=["none", "hmm", "ctc", "hmm-ctc"])
+    _smoothing_args(sm, "hmm-ctc")
     sm.add_argument("--lag", type=int, default=20,
                     help="online Viterbi: decide at the latest this many windows late (default 20; decisions come "
                          "when the survivor paths merge, typically 1 to 2 windows late)")
-    sm.add_argument("--threshold", type=float, default=0.6, help="CTC blank threshold (default 0.6)")
-    sm.add_argument("--min-steps", type=int, default=3, help="windows to confirm a new activity (default 3)")
     sm.add_argument("--cfg", default=None, help="radar .cfg (capture: and sim: sources; uart: frame period)")
     sm.add_argument("--cli-port", default=None, help="uart: the CLI port; sends --cfg and starts the radar first")
     sm.add_argument("--mounting", default=None,

@@ -25,10 +25,9 @@ def _frame_labels(events, frame_t, key):
     w = [e for e in events if e["type"] == "window"]
     if not w:
         return np.full(len(frame_t), "none")
-    centres = np.array([e["t"] for e in w])
-    lab = np.array([e[key] for e in w])
-    idx = np.abs(np.asarray(frame_t)[:, None] - centres[None]).argmin(1)
-    return lab[idx]
+    from .evaluate import nearest_centre
+
+    return np.array([e[key] for e in w])[nearest_centre([e["t"] for e in w], frame_t)]
 
 
 def plot_timeline(frame_t, truth, raw, smoothed, classes, path, alert=None, title="") -> Path:

@@ -94,13 +94,18 @@ def _mean_over_windows(probs, starts, L, F):
     return acc / cnt[:, None]
 
 
+def nearest_centre(centres, x) -> np.ndarray:
+    """Index ``(len(x),)`` of the nearest of the sorted ``centres`` for every ``x`` (ties:
+    the earlier)."""
+    centres, x = np.asarray(centres, dtype=float), np.asarray(x, dtype=float)
+    idx = np.clip(np.searchsorted(centres, x, side="left"), 0, len(centres) - 1)
+    prev = np.clip(idx - 1, 0, len(centres) - 1)
+    return np.where(np.abs(centres[prev] - x) <= np.abs(centres[idx] - x), prev, idx)
+
+
 def windows_to_frames(values, starts, L: int, F: int) -> np.ndarray:
     """Per-frame values ``(F, ...)``: each frame takes the window whose centre is nearest."""
-    centres = np.asarray(starts) + (L - 1) / 2.0
-    idx = np.clip(np.searchsorted(centres, np.arange(F), side="left"), 0, len(centres) - 1)
-    prev = np.clip(idx - 1, 0, len(centres) - 1)
-    nearer = np.abs(centres[prev] - np.arange(F)) <= np.abs(centres[idx] - np.arange(F))
-    return np.asarray(values)[np.where(nearer, prev, idx)]
+    return np.asarray(values)[nearest_centre(np.asarray(starts) + (L - 1) / 2.0, np.arange(F))]
 
 
 def label_sequence(seq, weights, *, smooth: str = "none", hmm=None, window_s=None, stride_s=None,

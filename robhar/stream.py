@@ -31,6 +31,7 @@ import json
 import time
 from collections import deque
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -172,14 +173,12 @@ def _mounting(spec):
         return None
     if spec == "robhar":
         return Mounting()
-    h, p = (float(v) for v in spec.split(","))
+    try:
+        h, p = (float(v) for v in spec.split(","))
+    except ValueError:
+        raise ValueError(f"--mounting {spec!r}: expected 'robhar', 'none' or 'HEIGHT_M,PITCH_DEG' "
+                         "(e.g. 1.6,20)") from None
     return Mounting(h, p)
-
-
-class _Cloud:
-    def __init__(self, d):
-        for k, v in d.items():
-            setattr(self, k, np.asarray(v, np.float32))
 
 
 def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False, seed: int = 0, cli_port=None,
@@ -259,7 +258,8 @@ def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False,
             for fr in reader.frames(idle_s=idle_s):
                 first = fr.frame_number if first is None else first
                 t = (fr.frame_number - first) * period
-                yield t, conv(_Cloud(frame_points(fr)), t), None
+                cloud = SimpleNamespace(**{k: np.asarray(v, np.float32) for k, v in frame_points(fr).items()})
+                yield t, conv(cloud, t), None
         finally:
             reader.stop()
             port.close()
@@ -273,24 +273,23 @@ def run_stream(recognizer: StreamRecognizer, frames, *, out=None, echo=None, max
     truth, per-window decisions and latency percentiles."""
     fh = open(Path(out), "w") if out else None
     events, truth, times = [], [], []
+
+    def emit(evs):
+        for ev in evs:
+            events.append(ev)
+            if fh:
+                fh.write(json.dumps(ev) + "\n")
+            if echo:
+                echo(ev)
+
     try:
         for i, (t, pts, lab) in enumerate(frames):
             if max_frames is not None and i >= max_frames:
                 break
             truth.append(lab)
             times.append(t)
-            for ev in recognizer.push(pts, t):
-                events.append(ev)
-                if fh:
-                    fh.write(json.dumps(ev) + "\n")
-                if echo:
-                    echo(ev)
-        for ev in recognizer.close():
-            events.append(ev)
-            if fh:
-                fh.write(json.dumps(ev) + "\n")
-            if echo:
-                echo(ev)
+            emit(recognizer.push(pts, t))
+        emit(recognizer.close())
     finally:
         if fh:
             fh.close()

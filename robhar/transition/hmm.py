@@ -103,14 +103,14 @@ def estimate_hmm(sequences, classes, *, frame_s: float, step_frames: int = 1, al
     frames = np.zeros(C)
     durations = [[] for _ in range(C)]
     for seq in sequences:
-        lab = [x for x in np.asarray(seq).astype(str) if x in idx]
-        if not lab:
+        lab = np.array([idx[x] for x in np.asarray(seq).astype(str) if x in idx], dtype=np.int64)
+        if not len(lab):
             continue
-        sub = np.array([idx[x] for x in lab])[::step_frames]
+        sub = lab[::step_frames]
         start[sub[0]] += 1
         np.add.at(trans, (sub[:-1], sub[1:]), 1)
-        np.add.at(frames, np.array([idx[x] for x in lab]), 1)
-        for c, a, b in segments(np.array([idx[x] for x in lab])):
+        np.add.at(frames, lab, 1)
+        for c, a, b in segments(lab):
             durations[c].append((b - a) * frame_s)
     step_s = frame_s * step_frames
     mean_d = np.array([np.mean(d) if d else 5.0 for d in durations])
@@ -120,23 +120,18 @@ def estimate_hmm(sequences, classes, *, frame_s: float, step_frames: int = 1, al
     A[A.sum(1) == 0] = 1.0  # a state never left and no smoothing: uniform, not 0/0
     A /= A.sum(1, keepdims=True)
     pi = (start + alpha) / (start + alpha).sum()
-    with np.errstate(divide="ignore"):  # without smoothing an unseen transition is log 0 = -inf
-        return _finish(classes, pi, A, frames, alpha, classifier_prior, confusion, emission, emission_weight, step_s)
-
-
-def _finish(classes, pi, A, frames, alpha, classifier_prior, confusion, emission, emission_weight, step_s):
-    C = len(classes)
     if isinstance(classifier_prior, str):
         if classifier_prior not in ("balanced", "frames"):
             raise ValueError(f"classifier_prior must be 'balanced', 'frames' or an array, found {classifier_prior!r}")
         pr = np.full(C, 1.0 / C) if classifier_prior == "balanced" else (frames + alpha) / (frames + alpha).sum()
     else:
         pr = np.asarray(classifier_prior, dtype=float) / np.sum(classifier_prior)
-    lc = None
-    if confusion is not None:
-        cm = np.asarray(confusion, dtype=float) + alpha
-        lc = np.log(cm / cm.sum(1, keepdims=True))
-    return HMM(classes, np.log(pi), np.log(A), np.log(pr), lc, emission, float(emission_weight), step_s)
+    with np.errstate(divide="ignore"):  # without smoothing an unseen transition is log 0 = -inf
+        lc = None
+        if confusion is not None:
+            cm = np.asarray(confusion, dtype=float) + alpha
+            lc = np.log(cm / cm.sum(1, keepdims=True))
+        return HMM(classes, np.log(pi), np.log(A), np.log(pr), lc, emission, float(emission_weight), step_s)
 
 
 def viterbi(log_emit: np.ndarray, log_trans: np.ndarray, log_start: np.ndarray) -> np.ndarray:
