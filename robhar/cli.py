@@ -238,7 +238,7 @@ def cmd_stream(args) -> int:
             print(f"{ev['t']:8.2f} s  FALL ALERT (confidence {ev['confidence']:.2f}, raised at {ev['decided_at']:.2f} s)")
 
     frames = open_source(args.source, cfg=args.cfg, mounting=mount, realtime=args.realtime, seed=args.seed,
-                         cli_port=args.cli_port, idle_s=args.idle_timeout)
+                         cli_port=args.cli_port, idle_s=args.idle_timeout, raw_log=args.raw_log)
     summary = run_stream(rec, frames, out=args.out, echo=echo, max_frames=args.max_frames)
     lat = summary["latency_ms"]
     if lat["windows"]:
@@ -443,6 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--cli-port", default=None, help="uart: the CLI port; sends --cfg and starts the radar first")
     sm.add_argument("--mounting", default=None,
                     help="radar points to the floor frame: 'robhar' (1.6 m, 20 deg) or 'HEIGHT,PITCH'")
+    sm.add_argument("--raw-log", default=None, help="uart: append every byte received to this file")
     sm.add_argument("--idle-timeout", type=float, default=5.0,
                     help="uart: stop when no byte has arrived for this many seconds (default 5)")
     sm.add_argument("--realtime", action="store_true", help="replay: pace frames at their recorded times")

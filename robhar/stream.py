@@ -182,12 +182,13 @@ def _mounting(spec):
 
 
 def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False, seed: int = 0, cli_port=None,
-                idle_s: float = 5.0):
+                idle_s: float = 5.0, raw_log=None):
     """Yield ``(t, points (N, 5), truth or None)`` frames from a source spec (see the
     module docstring). ``mounting`` (a :class:`mmwave.mounting.Mounting`) converts
     radar-frame points to the floor frame. For ``uart:``, ``cli_port`` with ``cfg``
     configures and starts the radar first; frame times come from the frame numbers; the
-    stream ends when nothing has arrived for ``idle_s`` seconds."""
+    stream ends when nothing has arrived for ``idle_s`` seconds; ``raw_log`` keeps every
+    byte that arrived (replay it with ``mmwave stream --replay``)."""
     from mmwave.sim.recording import floor_points
 
     kind, _, arg = source.partition(":")
@@ -246,15 +247,16 @@ def open_source(source: str, *, cfg=None, mounting=None, realtime: bool = False,
         from mmwave.io.uart import SerialFrameReader, frame_points, send_cfg
 
         period = RadarConfig.from_ti_cfg(cfg).frame_period_s if cfg else 0.1
-        if cli_port is not None:  # configure and start the radar first (each line waits for Done)
-            if cfg is None:
-                raise ValueError("--cli-port needs the --cfg to send")
-            with serial.Serial(cli_port, 115200, timeout=0.05) as cli:
-                send_cfg(cli, [ln for ln in Path(cfg).read_text().splitlines()])
+        if cli_port is not None and cfg is None:
+            raise ValueError("--cli-port needs the --cfg to send")
+        # the data port listens before the radar starts: its first frame is not lost
         port = serial.Serial(arg, 921600, timeout=0.05)
-        reader = SerialFrameReader(port).start()
+        reader = SerialFrameReader(port, raw_log=raw_log).start()
         first = None
         try:
+            if cli_port is not None:  # configure and start the radar (each line waits for Done)
+                with serial.Serial(cli_port, 115200, timeout=0.05) as cli:
+                    send_cfg(cli, Path(cfg).read_text().splitlines())
             for fr in reader.frames(idle_s=idle_s):
                 first = fr.frame_number if first is None else first
                 t = (fr.frame_number - first) * period

@@ -154,10 +154,14 @@ def test_stream_from_the_uart_demo_emulator(repo, tmp_path, capsys):
     with DemoEmulator(frame_period_s=0.01, max_frames=40, seed=1) as dev:
         rc = main(["stream", "--source", f"uart:{dev.data_path}", "--cli-port", dev.cli_path, "--cfg",
                    str(repo / "cfg/radar/robhar_3x4.cfg"), "--mounting", "robhar", "--weights", "sim",
-                   "--max-frames", "40", "--out", str(tmp_path / "ev.jsonl")])
+                   "--max-frames", "40", "--out", str(tmp_path / "ev.jsonl"), "--raw-log", str(tmp_path / "raw.dat")])
         assert dev.commands[-1] == "sensorStart"
     assert rc == 0
     ev = [json.loads(x) for x in (tmp_path / "ev.jsonl").read_text().splitlines()]
     wins = [e for e in ev if e["type"] == "window"]
     assert len(wins) == (40 - 15) // 2 + 1
     assert wins[1]["t"] - wins[0]["t"] == pytest.approx(0.2)  # frame numbers x the cfg's 100 ms
+    from mmwave.io.uart import replay_file
+
+    frames, stats = replay_file(tmp_path / "raw.dat")  # what arrived is kept, byte for byte
+    assert [f.frame_number for f in frames] == list(range(1, 41)) and stats.corrupt == 0
