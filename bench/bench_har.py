@@ -23,10 +23,9 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import machine, median_time  # noqa: E402
 
-from robhar.evaluate import resolve_weights  # noqa: E402
 from robhar.models import MODELS, VOXEL_MODELS, build_model, parameter_count  # noqa: E402
 from robhar.models.fast import fast_model  # noqa: E402
-from robhar.train import load_checkpoint  # noqa: E402
+from robhar.weights import load_checkpoint, resolve_weights  # noqa: E402
 
 TRAIN_WINDOWS = 7198
 # (row, shipped weights): the window each was trained on

@@ -88,10 +88,9 @@ def recognizer_table():
 # ------------------------------------------------------------ raw ADC live
 def _emulate(stream, port, start_at, frame_bytes, period_s, active_s, max_seconds, out):
     """The emulator's process: send the stream once, paced like the radar; report back."""
-    from mmwave.io.udp import Dca1000Emulator
+    from mmwave.testing import radar_emulator
 
-    emu = Dca1000Emulator(stream, frame_bytes=frame_bytes, frame_period_s=period_s, active_s=active_s,
-                          max_seconds=max_seconds)
+    emu = radar_emulator(stream, frame_bytes, period_s, active_s, max_seconds=max_seconds)
     emu.play(port, start_at=start_at)
     emu.done.wait(max_seconds + 5)
     emu.stop()
@@ -102,8 +101,8 @@ def live_capture(cfg, seconds: float, tmp: Path):
     """The stream of ``seconds`` of frames: a simulated walking person (10 distinct
     frames, repeated) in the DCA1000 layout; and the file of the distinct frames."""
     from mmwave.mounting import ROBHAR_MOUNTING
+    from mmwave.recording import simulated_frames
     from mmwave.sim.human import random_script
-    from mmwave.sim.recording import simulated_frames
 
     path = tmp / "person.bin"
     script = random_script(["walking"], durations=[1.0], seed=0)
@@ -122,7 +121,7 @@ def live_table(seconds: float):
     from mmwave.io.live import Dca1000Stream
     from mmwave.mounting import ROBHAR_MOUNTING
     from mmwave.pipeline import Pipeline
-    from mmwave.sim.recording import floor_points
+    from mmwave.recording import floor_points
 
     torch.set_num_threads(1)
     cfg = load_config(ROOT / "cfg/radar/robhar_3x4.cfg")

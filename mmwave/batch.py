@@ -48,6 +48,7 @@ import numpy as np
 
 from .config import RadarConfig, load_config
 from .errors import CaptureError, CaptureWarning, ConfigWarning, RadarError
+from .io.pointcloud import POINT_FEATURES
 
 __all__ = ["FORMATS", "PARQUET_COLUMNS", "Capture", "check_parts", "find_captures", "output_path", "process_capture",
            "process_many", "read_parquet_metadata", "run_chain", "sequence_from_clouds", "write_output",
@@ -55,7 +56,7 @@ __all__ = ["FORMATS", "PARQUET_COLUMNS", "Capture", "check_parts", "find_capture
 
 FORMATS = ("npz", "parquet")
 _EXTRAS = ("range_m", "azimuth_deg", "elevation_deg")
-PARQUET_COLUMNS = ("capture", "frame", "time_s", "x", "y", "z", "velocity", "snr_db", *_EXTRAS)
+PARQUET_COLUMNS = ("capture", "frame", "time_s", *POINT_FEATURES, *_EXTRAS)
 _RAW_PART = re.compile(r"^(?P<prefix>.*)_Raw_(?P<n>\d+)\.bin$")
 SUMMARY = "_summary.json"
 
@@ -206,8 +207,8 @@ def write_parquet(path, seq, *, capture: str, cfg: RadarConfig | None = None, op
     cols = {"capture": pa.array([capture] * len(frame), type=pa.string()),
             "frame": pa.array(frame, type=pa.int32()),
             "time_s": pa.array(seq.frame_t[frame], type=pa.float64())}
-    idx = seq.feature_index(["x", "y", "z", "velocity", "snr_db"])
-    for name, i in zip(("x", "y", "z", "velocity", "snr_db"), idx):
+    idx = seq.feature_index(POINT_FEATURES)
+    for name, i in zip(POINT_FEATURES, idx):
         cols[name] = pa.array(np.ascontiguousarray(seq.points[:, i], dtype=np.float32), type=pa.float32())
     for k in _EXTRAS:
         cols[k] = pa.array(np.asarray(seq.extra[k], dtype=np.float32), type=pa.float32())

@@ -25,7 +25,7 @@ radar <-> floor needs the radar's height and pitch (:class:`~mmwave.mounting.Mou
 ros <-> floor goes through radar. Only positions change: the radial velocity and the
 SNR of a point are scalars, the same in every frame. (Taking a moving robot's own motion
 out of the radial velocity is a separate step, done where points are captured:
-:func:`mmwave.sim.recording.floor_points`.)
+:func:`mmwave.recording.floor_points`.)
 """
 
 from __future__ import annotations

@@ -35,9 +35,9 @@ from mmwave import RadarConfig  # noqa: E402
 from mmwave.dsp.microdoppler import micro_doppler  # noqa: E402
 from mmwave.mounting import ROBHAR_MOUNTING  # noqa: E402
 from mmwave.pipeline import Pipeline  # noqa: E402
+from mmwave.recording import SIM_PIPELINE, floor_points  # noqa: E402
 from mmwave.sim import Scene, simulate_if  # noqa: E402
 from mmwave.sim.human import FloorPoints, Human, Script, Segment  # noqa: E402
-from mmwave.sim.recording import SIM_PIPELINE, floor_points  # noqa: E402
 
 small = os.environ.get("NOTEBOOK_SMALL") == "1"
 out = Path(os.environ.get("NOTEBOOK_OUT", "demo_out/end_to_end"))
@@ -118,11 +118,11 @@ fig.savefig(out / "point_clouds.png", dpi=120, bbox_inches="tight")
 # The shipped simulation model on the frames' points, against the script's truth.
 
 # %%
-from mmwave.io.pointcloud import PointCloudSequence  # noqa: E402
+from mmwave.io.pointcloud import POINT_FEATURES, PointCloudSequence  # noqa: E402
 from robhar.evaluate import predict_sequence  # noqa: E402
 
 offsets = np.concatenate([[0], np.cumsum([len(c) for c in clouds])])
-seq = PointCloudSequence(np.concatenate(clouds), offsets, frame_t, ("x", "y", "z", "velocity", "snr_db"),
+seq = PointCloudSequence(np.concatenate(clouds), offsets, frame_t, POINT_FEATURES,
                          frame_label=script.labels(mid), coord_frame="floor")  # the mounting's floor frame
 probs, classes = predict_sequence(seq, "sim")
 pred = np.array(classes)[probs.argmax(1)]

@@ -256,8 +256,8 @@ def cmd_predict(args) -> int:
 
 
 def cmd_fit_hmm(args) -> int:
-    from .evaluate import resolve_weights
     from .fit_hmm import fit_hmm, save_hmm
+    from .weights import resolve_weights
 
     hmm = fit_hmm(args.weights, args.data, emission_weight=args.emission_weight, emission=args.emission)
     w = resolve_weights(args.weights)
@@ -454,8 +454,7 @@ def cmd_simulate_scene(args) -> int:
     if cfg is None:  # the paper's chirp, as the shipped simulation model was trained with it
         from mmwave.config import load_config
 
-        from .evaluate import resolve_weights
-        from .train import load_checkpoint
+        from .weights import load_checkpoint, resolve_weights
 
         cfg = load_config(load_checkpoint(resolve_weights("sim"))[1]["radar_cfg"])
     meta = simulate_scene(cfg, args.out, people=args.people, seconds=args.seconds, seed=args.seed,
@@ -484,8 +483,7 @@ def cmd_simulate_day(args) -> int:
 
     cfg = args.cfg
     if cfg is None:  # the radar the shipped simulation model was trained with
-        from .evaluate import resolve_weights
-        from .train import load_checkpoint
+        from .weights import load_checkpoint, resolve_weights
 
         cfg = load_checkpoint(resolve_weights("sim"))[1].get("radar_cfg")
         if cfg is None:
@@ -515,9 +513,8 @@ def _scheduler_arg(p) -> None:
 
 def cmd_train_ctc(args) -> int:
     from .ctc_head import train_ctc_head
-    from .evaluate import resolve_weights
     from .fit_hmm import training_label_sequences
-    from .train import load_checkpoint
+    from .weights import load_checkpoint, resolve_weights
 
     _, meta = load_checkpoint(resolve_weights(args.weights))
     seqs = training_label_sequences(meta, args.data, n_continuous=args.sequences, joined=True)

@@ -22,10 +22,9 @@ import torch
 
 from .data import SPCAConfig, hybrid_align, spca
 from .errors import DataError
-from .evaluate import resolve_weights
 from .models.frames import LPNBiLiLSTMFrames
-from .train import load_checkpoint
 from .transition.ctc import ctc_loss, frames_from_decoding, greedy_decode, prefix_beam_search
+from .weights import load_checkpoint, resolve_weights
 
 __all__ = ["train_ctc_head", "load_ctc_head", "decode_sequence", "evaluate_ctc_head"]
 

@@ -321,8 +321,8 @@ def simulate_piece(job: dict) -> dict:
 def _simulate_piece(job: dict) -> dict:
     from mmwave.mounting import ROBHAR_MOUNTING
     from mmwave.pipeline import Pipeline
+    from mmwave.recording import SIM_PIPELINE, floor_points
     from mmwave.sim.if_signal import simulate_if
-    from mmwave.sim.recording import SIM_PIPELINE, floor_points
 
     from .simulate import worker_config
 
@@ -376,10 +376,9 @@ def simulate_day(cfg, out_dir, *, minutes: float, seed: int = 0, days: int = 1, 
     :func:`mmwave.jobs.map_jobs`. Returns the meta (also ``DIR/meta.json``).
     """
     from mmwave.config import RadarConfig, load_config
-    from mmwave.io.pointcloud import PointCloudSequence
+    from mmwave.io.pointcloud import POINT_FEATURES, PointCloudSequence
     from mmwave.jobs import map_jobs
     from mmwave.mounting import ROBHAR_MOUNTING
-    from mmwave.sim.recording import FEATURES
 
     if days < 1:
         raise ParameterError(f"--days must be >= 1, found {days}")
@@ -446,8 +445,8 @@ def simulate_day(cfg, out_dir, *, minutes: float, seed: int = 0, days: int = 1, 
                  "mounting": np.array([ROBHAR_MOUNTING.height_m, ROBHAR_MOUNTING.pitch_deg,
                                        *ROBHAR_MOUNTING.ego_velocity_mps]),
                  "furniture": np.array(furn if furn else [""]), "frame": np.array("floor")}
-        seq = PointCloudSequence(np.concatenate(pts).astype(np.float32), offsets, np.concatenate(ft), FEATURES,
-                                 None, np.concatenate(lab), extra)
+        seq = PointCloudSequence(np.concatenate(pts).astype(np.float32), offsets, np.concatenate(ft),
+                                 POINT_FEATURES, None, np.concatenate(lab), extra)
         path = out / f"day_{d:03d}.npz"
         seq.save(path)
         meta_days[d] = day_meta(d, path)

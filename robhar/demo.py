@@ -67,9 +67,8 @@ def plot_timeline(frame_t, truth, raw, smoothed, classes, path, alert=None, titl
 def run_demo(out_dir="demo_out", *, weights: str = "sim_daily", script: str = DEMO_SCRIPT, cfg=None, seed: int = 0,
              smooth: str = "hmm-ctc", lag: int = 20, echo=print) -> dict:
     from .continuous_metrics import continuous_report
-    from .evaluate import resolve_weights
     from .stream import StreamRecognizer, open_source, run_stream
-    from .train import load_checkpoint
+    from .weights import load_checkpoint, resolve_weights
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

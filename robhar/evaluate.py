@@ -9,8 +9,6 @@ declares none; ``mounting=`` where the floor frame is involved) or stops with a
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import torch
 
@@ -20,44 +18,11 @@ from .data import MMActivity, build_windows, hybrid_align, make_windows, window_
 from .errors import DataError, ModelError, ParameterError
 from .metrics import classification_report
 from .models.fast import fast_model
-from .train import load_checkpoint, predict_windows
+from .train import predict_windows
+from .weights import load_checkpoint, model_frame, resolve_hmm, resolve_weights
 
-__all__ = ["resolve_weights", "resolve_hmm", "evaluate", "predict_sequence", "label_sequence", "windows_to_frames",
-           "continuous_sequences", "evaluate_continuous", "model_frame", "to_model_frame"]
-
-WEIGHTS_DIR = Path(__file__).resolve().parent / "weights"
-
-
-def resolve_weights(w) -> Path:
-    """A checkpoint path, or the name of a shipped model (``mmactivity``)."""
-    p = Path(w)
-    if p.is_file():
-        return p
-    shipped = WEIGHTS_DIR / f"{w}.pt"
-    if shipped.exists():
-        return shipped
-    names = sorted(q.stem for q in WEIGHTS_DIR.glob("*.pt"))
-    raise FileNotFoundError(f"no weights {w!r}: not a file, and the shipped models are {names or 'none yet'}")
-
-
-def model_frame(meta: dict, weights=None) -> str:
-    """The coordinate frame a checkpoint's model takes its points in (``meta["frame"]``).
-
-    There is no fallback for checkpoints that do not record one: a recipe does not prove
-    which points trained the model (``train(data=...)`` overrides it).
-
-    Raises
-    ------
-    FrameError
-        The checkpoint records no frame.
-    """
-    frame = meta.get("frame")
-    if frame is None:
-        name = f"weights {weights}" if weights is not None else "these weights"
-        raise FrameError(f"{name} record no coordinate frame for their input points (made before checkpoints "
-                         "recorded it, or trained on sequences that declare none); if you know it, add it with "
-                         "`python robhar/weights/stamp_frame.py WEIGHTS.pt --frame radar|floor|ros`")
-    return str(frame)
+__all__ = ["evaluate", "predict_sequence", "label_sequence", "windows_to_frames", "continuous_sequences",
+           "evaluate_continuous", "to_model_frame"]
 
 
 def to_model_frame(seq, meta: dict, *, frame: str | None = None, mounting=None, weights=None):
@@ -195,19 +160,6 @@ def label_sequence(seq, weights, *, smooth: str = "none", hmm=None, window_s=Non
     return {"classes": classes, "frame_probs": _mean_over_windows(probs, starts, L, seq.n_frames),
             "frame_labels": names[windows_to_frames(dec, starts, L, seq.n_frames)], "window_start": starts,
             "window_probs": probs, "window_labels": names[dec], "window_frames": L}
-
-
-def resolve_hmm(weights):
-    """The HMM saved beside a checkpoint (``NAME_hmm.json`` for ``NAME.pt``)."""
-    import json
-
-    from .transition import HMM
-
-    p = resolve_weights(weights)
-    h = p.with_name(p.stem + "_hmm.json")
-    if not h.exists():
-        raise FileNotFoundError(f"no HMM beside {p} (expected {h}; make one with `robhar fit-hmm --weights {weights}`)")
-    return HMM.from_dict(json.loads(h.read_text()))
 
 
 def predict_sequence(seq, weights, *, window_s: float | None = None, stride_s: float | None = None,

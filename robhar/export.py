@@ -8,9 +8,8 @@ import numpy as np
 import torch
 
 from .errors import ParameterError
-from .evaluate import resolve_weights
 from .models import VOXEL_MODELS
-from .train import load_checkpoint
+from .weights import load_checkpoint, resolve_weights
 
 __all__ = ["example_inputs", "export_model"]
 

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .transition.hmm import HMM, estimate_hmm
+from .weights import hmm_path, load_checkpoint, resolve_weights
 
 __all__ = ["training_label_sequences", "fit_hmm", "save_hmm"]
 
@@ -41,8 +42,7 @@ def fit_hmm(weights, root=None, *, emission: str = "hybrid", emission_weight: fl
     """Start, transition (and confusion) probabilities for ``weights``' classes, at its
     window stride, from its training data."""
     from .data import build_windows
-    from .evaluate import resolve_weights
-    from .train import load_checkpoint, predict_windows
+    from .train import predict_windows
 
     model, meta = load_checkpoint(resolve_weights(weights))
     seqs = training_label_sequences(meta, root)
@@ -61,8 +61,7 @@ def fit_hmm(weights, root=None, *, emission: str = "hybrid", emission_weight: fl
 
 
 def save_hmm(hmm: HMM, weights_path) -> Path:
-    """Write ``NAME_hmm.json`` beside ``NAME.pt`` (where :func:`robhar.evaluate.resolve_hmm` looks)."""
-    p = Path(weights_path)
-    out = p.with_name(p.stem + "_hmm.json")
+    """Write ``NAME_hmm.json`` beside ``NAME.pt`` (where :func:`robhar.weights.resolve_hmm` looks)."""
+    out = hmm_path(weights_path)
     out.write_text(json.dumps(hmm.to_dict(), indent=1))
     return out

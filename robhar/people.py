@@ -21,7 +21,7 @@ Sources (:func:`people_frames`): ``scene:DIR`` (a ``robhar simulate-scene`` dire
 its capture and cfg), ``capture:FILE.bin`` (needs the cfg), ``uart:PORT`` (points of any
 SDK demo, our tracker; with TI tracks: the people-tracking demo's), ``uart-log:FILE`` (a
 raw UART log, as ``uart:``). The chain runs with the settings the simulation model was
-trained with (:data:`mmwave.sim.recording.SIM_PIPELINE`: no peak grouping).
+trained with (:data:`mmwave.recording.SIM_PIPELINE`: no peak grouping).
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ import numpy as np
 
 from mmwave.errors import FrameError
 from mmwave.frames import convert_points, needs_mounting
+from mmwave.io.pointcloud import POINT_FEATURES
 
 from .errors import DataError, ParameterError, SourceError
 
@@ -41,8 +42,6 @@ __all__ = ["MultiPersonRecognizer", "people_frames", "ti_track_frames", "run_peo
 #: target-index values of points TI associated to no target (weak SNR, outside the
 #: boundary, noise)
 TI_UNASSOCIATED = (253, 254, 255)
-
-COLUMNS = ("x", "y", "z", "velocity", "snr_db")
 
 
 class MultiPersonRecognizer:
@@ -92,13 +91,13 @@ class MultiPersonRecognizer:
     # ------------------------------------------------------------------ frames
     def to_model_frame(self, points, t: float) -> np.ndarray:
         """Radar-frame points ``(N, 5)`` (x, y, z, velocity, snr_db) in the model's frame
-        (floor: as :func:`mmwave.sim.recording.floor_points`, the robot's ego-motion taken
+        (floor: as :func:`mmwave.recording.floor_points`, the robot's ego-motion taken
         out of the velocity)."""
-        pts = np.asarray(points, dtype=np.float32).reshape(-1, len(COLUMNS))
+        pts = np.asarray(points, dtype=np.float32).reshape(-1, len(POINT_FEATURES))
         if self.frame == "radar" or len(pts) == 0:
             return pts.copy()
         out = pts.copy()
-        if self.frame == "floor":  # as mmwave.sim.recording.floor_points
+        if self.frame == "floor":  # as mmwave.recording.floor_points
             xyz = pts[:, :3].astype(np.float64)
             if np.any(self.mounting.ego_velocity):
                 out[:, 3] = pts[:, 3] - self.mounting.ego_doppler_mps(xyz)
@@ -111,7 +110,7 @@ class MultiPersonRecognizer:
         """One frame's radar-frame points ``(N, 5)`` (x, y, z, velocity, snr_db) at time
         ``t`` (s) through our tracker; returns the events. :attr:`last` holds the frame's
         :class:`mmwave.track.TrackerFrame`."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, len(COLUMNS))
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, len(POINT_FEATURES))
         fr = self.tracker.step(pts[:, :4], t)
         self.last = fr
         model = self.to_model_frame(pts, t)
@@ -127,7 +126,7 @@ class MultiPersonRecognizer:
         """A frame whose association comes from elsewhere (TI's tracker): radar-frame
         points ``(N, 5)``, the track id of each point (-1 or :data:`TI_UNASSOCIATED`:
         none) and the ids of the tracks alive at ``t``; returns the events."""
-        pts = np.asarray(points, dtype=np.float64).reshape(-1, len(COLUMNS))
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, len(POINT_FEATURES))
         pt = np.asarray(point_track, dtype=np.int64).reshape(-1)
         if len(pt) != len(pts):
             raise DataError(f"frame at t={t}: {len(pt)} target indices for {len(pts)} points")
@@ -176,13 +175,13 @@ class MultiPersonRecognizer:
 # ---------------------------------------------------------------------- sources
 def _chain(config):
     from mmwave.pipeline import Pipeline
-    from mmwave.sim.recording import SIM_PIPELINE
+    from mmwave.recording import SIM_PIPELINE
 
     return Pipeline(config, **SIM_PIPELINE)
 
 
 def _rows(cloud) -> np.ndarray:
-    return np.column_stack([cloud.x, cloud.y, cloud.z, cloud.velocity, cloud.snr_db]).astype(np.float64)
+    return np.column_stack([getattr(cloud, f) for f in POINT_FEATURES]).astype(np.float64)
 
 
 def people_frames(source: str, *, cfg=None, cli_port=None, idle_s: float = 5.0, raw_log=None, tracks: str = "ours"):

@@ -93,7 +93,7 @@ def worker_config(job: dict):
 
 
 def _simulate_one(job: dict) -> dict:
-    from mmwave.sim.recording import simulate_recording
+    from mmwave.recording import simulate_recording
 
     cfg = worker_config(job)
     rng = np.random.default_rng([job["seed"], job["kind_id"], job["index"]])

@@ -46,17 +46,15 @@ import torch
 
 from mmwave.errors import FrameError
 from mmwave.frames import check_frame, convert_points, needs_mounting, parse_mounting
+from mmwave.io.pointcloud import POINT_FEATURES
 
 from .data import hybrid_align
 from .errors import DataError, ModelError, SourceError
-from .evaluate import model_frame, resolve_hmm, resolve_weights
 from .models.fast import fast_model
-from .train import load_checkpoint
 from .transition import Smoother
+from .weights import load_checkpoint, model_frame, resolve_hmm, resolve_weights
 
 __all__ = ["StreamRecognizer", "open_source", "parse_script", "run_stream", "source_frame"]
-
-FEATURES = ("x", "y", "z", "velocity", "snr_db")
 
 
 class StreamRecognizer:
@@ -94,7 +92,7 @@ class StreamRecognizer:
 
     def __init__(self, weights, *, smooth: str = "hmm-ctc", hmm=None, lag: int = 20, stride_frames: int | None = None,
                  threshold: float = 0.6, min_steps: int = 3, fall_label: str = "falling",
-                 features=FEATURES, seed: int = 0, falls=None, log_falls: bool = False):
+                 features=POINT_FEATURES, seed: int = 0, falls=None, log_falls: bool = False):
         self.model, self.meta = load_checkpoint(resolve_weights(weights))
         self.model = fast_model(self.model)  # same outputs to float rounding, several times faster
         self.frame = model_frame(self.meta, weights)
@@ -279,7 +277,7 @@ def open_source(source: str, *, frame: str | None = None, assume_frame: str | No
         (On the first frame) a conversion that needs a mounting not given, or a replayed
         file of unknown frame.
     """
-    from mmwave.sim.recording import floor_points
+    from mmwave.recording import floor_points
 
     kind, _, arg = source.partition(":")
     if frame is not None:
@@ -292,7 +290,7 @@ def open_source(source: str, *, frame: str | None = None, assume_frame: str | No
         """A radar-frame point cloud of time ``t`` as ``(N, 5)`` rows in ``frame``."""
         if frame == "floor":
             return floor_points(cloud, mounting, t)
-        pts = np.column_stack([cloud.x, cloud.y, cloud.z, cloud.velocity, cloud.snr_db]).astype(np.float32)
+        pts = np.column_stack([getattr(cloud, f) for f in POINT_FEATURES]).astype(np.float32)
         if frame not in (None, "radar") and len(pts):
             pts[:, :3] = convert_points(pts[:, :3], "radar", frame)
         return pts
@@ -308,7 +306,7 @@ def open_source(source: str, *, frame: str | None = None, assume_frame: str | No
         alias = {"snr_db": "intensity", "intensity": "snr_db"}
         cols = [seq.point_features.index(f) if f in seq.point_features else
                 seq.point_features.index(alias[f]) if alias.get(f) in seq.point_features else None
-                for f in FEATURES]
+                for f in POINT_FEATURES]
         truth = seq.frame_label if seq.frame_label is not None else (
             np.full(seq.n_frames, seq.label) if seq.label is not None else None)
         t_start = time.monotonic()
@@ -316,7 +314,7 @@ def open_source(source: str, *, frame: str | None = None, assume_frame: str | No
             if realtime:
                 time.sleep(max(0.0, seq.frame_t[i] - seq.frame_t[0] - (time.monotonic() - t_start)))
             src = seq.frame(i)
-            fr = np.zeros((len(src), len(FEATURES)), np.float32)
+            fr = np.zeros((len(src), len(POINT_FEATURES)), np.float32)
             for j, c in enumerate(cols):
                 if c is not None:
                     fr[:, j] = src[:, c]
@@ -324,8 +322,8 @@ def open_source(source: str, *, frame: str | None = None, assume_frame: str | No
     elif kind == "sim":
         from mmwave.config import load_config
         from mmwave.mounting import ROBHAR_MOUNTING
+        from mmwave.recording import simulated_frames
         from mmwave.sim.human import random_script
-        from mmwave.sim.recording import simulated_frames
 
         if cfg is None:
             raise SourceError("sim: sources need the radar --cfg")

@@ -29,7 +29,7 @@ from .errors import ParameterError
 from .metrics import classification_report
 from .models import VOXEL_MODELS, build_model, parameter_count
 
-__all__ = ["DEFAULT_RECIPE", "load_recipe", "prepare_data", "train", "predict_windows", "load_checkpoint"]
+__all__ = ["DEFAULT_RECIPE", "load_recipe", "prepare_data", "train", "predict_windows"]
 
 DEFAULT_RECIPE = {
     "data": {"root": None, "window_s": 2.0, "stride_frames": 10, "align": 25, "features": "xyzv",
@@ -292,12 +292,3 @@ def train(recipe: dict, out_dir, *, progress: bool = True, resume: bool = False,
             break
     return best_report or {}
 
-
-def load_checkpoint(path):
-    """(model in eval mode, meta) from a ``best.pt``."""
-    ck = torch.load(path, weights_only=False)
-    meta = ck["meta"]
-    model = build_model(meta["model"], **meta["params"])
-    model.load_state_dict(ck["state_dict"])
-    model.eval()
-    return model, meta

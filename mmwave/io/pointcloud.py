@@ -38,7 +38,13 @@ import numpy as np
 from ..errors import FrameError, RadarError
 from ..frames import FRAMES, check_frame, convert_points, needs_mounting
 
-__all__ = ["PointCloudSequence", "SequenceError", "from_point_clouds"]
+__all__ = ["POINT_FEATURES", "PointCloudSequence", "SequenceError", "from_point_clouds"]
+
+#: The point features of a point cloud, the columns of a sequence's points unless it
+#: names others: x, y, z (m, in the sequence's coordinate frame), velocity (m/s, radial,
+#: positive away from the radar), snr_db (dB). The first fields of the chain's
+#: :class:`~mmwave.dsp.pointcloud.PointCloud`; the one spelling of this tuple.
+POINT_FEATURES: tuple[str, ...] = ("x", "y", "z", "velocity", "snr_db")
 
 
 class SequenceError(RadarError):
@@ -73,7 +79,7 @@ class PointCloudSequence:
     points: np.ndarray
     offsets: np.ndarray
     frame_t: np.ndarray
-    point_features: tuple[str, ...] = ("x", "y", "z", "velocity", "snr_db")
+    point_features: tuple[str, ...] = POINT_FEATURES
     label: str | None = None
     frame_label: np.ndarray | None = None
     extra: dict = field(default_factory=dict)
@@ -139,7 +145,7 @@ class PointCloudSequence:
         feats = data.get("point_features")
         if feats is None:
             c = data["points"].shape[1]
-            feats = ("x", "y", "z", "velocity", "snr_db")[:c] if c <= 5 else None
+            feats = POINT_FEATURES[:c] if c <= len(POINT_FEATURES) else None
             if feats is None:
                 raise SequenceError(f"{path}: point_features is missing and points has {c} columns")
         label = data.get("label")
@@ -358,7 +364,7 @@ def _per_point(v, n_points: int) -> bool:
     return isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == n_points
 
 
-def from_point_clouds(clouds, frame_t, *, features=("x", "y", "z", "velocity", "snr_db"),
+def from_point_clouds(clouds, frame_t, *, features=POINT_FEATURES,
                       label: str | None = None, frame_label=None, frame: str | None = "radar") -> PointCloudSequence:
     """Build a sequence from per-frame point clouds (anything with the named attributes,
     e.g. :class:`mmwave.dsp.pointcloud.PointCloud`). ``frame``: their coordinate frame,

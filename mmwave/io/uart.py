@@ -1,5 +1,6 @@
-"""TI mmWave demos on the UART: a resynchronizing stream reader, the CLI port, one live
-session for every command that talks to a radar, and a pty device emulator for tests.
+"""TI mmWave demos on the UART: a resynchronizing stream reader, the CLI port and one
+live session for every command that talks to a radar (a pty emulator of the demo, for
+tests, is :class:`mmwave.testing.DemoEmulator`).
 
 The byte formats (headers, TLVs, which firmware and demos are supported and how each
 layout was verified) are in :mod:`mmwave.io.uart_format`; this module re-exports its
@@ -51,7 +52,7 @@ from .uart_format import (
 )
 
 __all__ = ["MAGIC", "UartFrameError", "DemoFrame", "parse_frame", "encode_frame", "FrameReader",
-           "StreamStats", "SerialFrameReader", "send_cfg", "CliError", "DemoEmulator", "frame_points",
+           "StreamStats", "SerialFrameReader", "send_cfg", "CliError", "frame_points",
            "frame_cloud", "doppler_scale", "TLV_NAMES", "PC48_TLV_NAMES", "record_stream", "frames_to_sequence",
            "replay_file", "UartSession", "pc48_checksum", "HEADER_FORMATS", "STATS_FIELDS", "MAX_PACKET"]
 
@@ -364,124 +365,6 @@ def send_cfg(port, lines, *, timeout_s: float = 2.0, log=None) -> list[str]:
                 break
         replies.append(" | ".join(text))
     return replies
-
-
-# ------------------------------------------------------------------ emulator
-class DemoEmulator:
-    """An out-of-box-demo device on two pseudo-terminals.
-
-    ``cli_path`` answers every .cfg command with its echo and ``Done`` (``Error`` for
-    commands it does not know); after ``sensorStart`` ``data_path`` streams demo frames
-    (points of a few moving targets) every ``frame_period_s``, paced to ``baud``, until
-    ``sensorStop`` or ``max_frames``. Bounded: it stops by itself.
-    """
-
-    KNOWN = {"sensorStop", "sensorStart", "flushCfg", "dfeDataOutputMode", "channelCfg", "adcCfg", "adcbufCfg",
-             "profileCfg", "chirpCfg", "frameCfg", "lowPower", "guiMonitor", "cfarCfg", "multiObjBeamForming",
-             "clutterRemoval", "calibDcRangeSig", "extendedMaxVelocity", "lvdsStreamCfg",
-             "compRangeBiasAndRxChanPhase", "measureRangeBiasAndRxChanPhase", "CQRxSatMonitor",
-             "CQSigImgMonitor", "analogMonitor", "aoaFovCfg", "cfarFovCfg", "calibData", "bpmCfg"}
-
-    def __init__(self, *, frame_period_s: float = 0.1, max_frames: int = 1000, baud: int = 921600,
-                 n_points: int = 12, seed: int = 0, max_seconds: float = 60.0):
-        self.frame_period_s = frame_period_s
-        self.max_frames = max_frames
-        self.baud = baud
-        self.n_points = n_points
-        self.rng = np.random.default_rng(seed)
-        self.max_seconds = max_seconds
-        self._cli_m, self._cli_s = os.openpty()
-        self._dat_m, self._dat_s = os.openpty()
-        for fd in (self._cli_s, self._dat_s):
-            _raw_tty(fd)
-        self.cli_path = os.ttyname(self._cli_s)
-        self.data_path = os.ttyname(self._dat_s)
-        self.commands: list[str] = []
-        self.sent_frames = 0
-        self._streaming = threading.Event()
-        self._stop = threading.Event()
-        self._threads = [threading.Thread(target=self._cli, daemon=True),
-                         threading.Thread(target=self._data, daemon=True)]
-
-    def __enter__(self):
-        for t in self._threads:
-            t.start()
-        return self
-
-    def __exit__(self, *exc):
-        self._stop.set()
-        for t in self._threads:
-            t.join(timeout=2)
-        for fd in (self._cli_m, self._cli_s, self._dat_m, self._dat_s):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
-
-    def _cli(self):
-        buf = b""
-        t_end = time.monotonic() + self.max_seconds
-        while not self._stop.is_set() and time.monotonic() < t_end:
-            import select
-
-            r, _, _ = select.select([self._cli_m], [], [], 0.05)
-            if not r:
-                continue
-            try:
-                buf += os.read(self._cli_m, 4096)
-            except OSError:
-                return
-            while b"\n" in buf:
-                line, buf = buf.split(b"\n", 1)
-                cmd = line.decode(errors="replace").strip()
-                if not cmd:
-                    continue
-                self.commands.append(cmd)
-                name = cmd.split()[0]
-                reply = f"{cmd}\r\n" + ("Done\r\n" if name in self.KNOWN else "'" + name + "' is not recognized "
-                                        "as a CLI command\r\nError -1\r\n") + "mmwDemo:/>"
-                os.write(self._cli_m, reply.encode())
-                if name == "sensorStart":
-                    self._streaming.set()
-                elif name == "sensorStop":
-                    self._streaming.clear()
-
-    def frame_bytes(self, n: int) -> bytes:
-        k = self.n_points
-        pts = np.stack([self.rng.uniform(-2, 2, k), self.rng.uniform(0.5, 5, k), self.rng.uniform(-1, 1, k),
-                        self.rng.uniform(-3, 3, k)], axis=1)
-        # padded like the SDK 3.x demo: with whatever the stack held (the pattern of the
-        # real SDK 3.3 recording in shared/samples/uart-real), not zeros
-        return encode_frame(frame_number=n, points=pts, snr_db=self.rng.uniform(10, 30, k),
-                            noise_db=np.full(k, 60.0), stats=(100, 200, 300, 400, 5, 6),
-                            padding=bytes.fromhex("cccd000801000000"))
-
-    def _data(self):
-        t_end = time.monotonic() + self.max_seconds
-        n = 1
-        while not self._stop.is_set() and time.monotonic() < t_end and self.sent_frames < self.max_frames:
-            if not self._streaming.wait(0.05):
-                continue
-            t0 = time.monotonic()
-            b = self.frame_bytes(n)
-            for i in range(0, len(b), 256):  # paced to the baud rate (10 bits a byte)
-                os.write(self._dat_m, b[i:i + 256])
-                time.sleep(min(256, len(b) - i) * 10 / self.baud)
-            self.sent_frames += 1
-            n += 1
-            rest = self.frame_period_s - (time.monotonic() - t0)
-            if rest > 0:
-                time.sleep(rest)
-
-
-def _raw_tty(fd):
-    import termios
-    import tty
-
-    tty.setraw(fd)
-    attrs = termios.tcgetattr(fd)
-    attrs[3] &= ~termios.ECHO
-    termios.tcsetattr(fd, termios.TCSANOW, attrs)
 
 
 def record_stream(reader: SerialFrameReader, *, duration_s: float | None = None, max_frames: int | None = None,

@@ -93,6 +93,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import RadarError
+from .pointcloud import POINT_FEATURES
 
 __all__ = ["MAGIC", "MAX_PACKET", "MIN_PACKET", "UartFrameError", "DemoFrame", "parse_frame", "encode_frame",
            "frame_cloud", "frame_points", "doppler_scale", "pc48_checksum", "TLV_NAMES", "PC48_TLV_NAMES",
@@ -638,7 +639,7 @@ def frame_points(frame: DemoFrame, **kw) -> dict:
     """x, y, z, velocity, snr_db of :func:`frame_cloud` as a dict of float32 arrays
     (the keyword arguments are those of :func:`frame_cloud`)."""
     c = frame_cloud(frame, **kw)
-    return {k: getattr(c, k) for k in ("x", "y", "z", "velocity", "snr_db")}
+    return {k: getattr(c, k) for k in POINT_FEATURES}
 
 
 # ------------------------------------------------------------------ encoder (emulator, tests)

@@ -1,5 +1,6 @@
-"""DCA1000 over UDP: data packets, reassembly with gap maps, the config-port protocol,
-a recorder and a loopback emulator for tests.
+"""DCA1000 over UDP: data packets, reassembly with gap maps, the config-port protocol
+and a recorder (a loopback emulator of the card, for tests, is
+:class:`mmwave.testing.Dca1000Emulator`).
 
 Wire formats (``../shared/reference/formats.md`` 1.1-1.3; TI SPRUIJ4A section 5 and the
 DCA1000EVM CLI Software Developer Guide; checked against the real packets in
@@ -13,7 +14,7 @@ DCA1000EVM CLI Software Developer Guide; checked against the real packets in
   READ_FPGA_VERSION it is the version).
 
 Nothing here sends a packet anywhere by itself: the recorder talks to the address it is
-given, the emulator only answers on loopback.
+given.
 """
 
 from __future__ import annotations
@@ -29,13 +30,11 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import CaptureError, RadarError
 
 __all__ = ["DataPacket", "parse_data_packet", "encode_data_packet", "Reassembler",
            "Command", "encode_command", "parse_reply", "Reply", "Dca1000Control",
-           "Recorder", "Dca1000Emulator", "packetize", "open_data_socket", "DEFAULT_DCA_IP",
+           "Recorder", "packetize", "open_data_socket", "DEFAULT_DCA_IP",
            "DEFAULT_HOST_IP"]
 
 DEFAULT_DCA_IP = "192.168.33.180"  # the card's factory address (SPRUIJ4A table 11)
@@ -452,172 +451,3 @@ class Recorder:
                "started_unix": self._t0}
         self.log_path.write_text(json.dumps(log, indent=1))
         return log
-
-
-# ------------------------------------------------------------------ emulator
-
-
-class Dca1000Emulator:
-    """A DCA1000 on loopback: answers config-port commands like the card and, on
-    RECORD_START, streams a byte stream as data packets to the commanding host; or, with
-    :meth:`play`, streams at once to a given loopback port (a card somebody else
-    started: what a listen-only receiver such as :class:`~mmwave.io.live.Dca1000Stream`
-    sees).
-
-    Bounded by design: it sends the stream once (at most ``max_seconds``), then stops.
-
-    Parameters
-    ----------
-    stream : bytes
-        What the "radar" sends (e.g. a capture's bytes).
-    rate_bytes_per_s : float or None
-        Pace the payload rate (None: as fast as the socket goes).
-    frame_bytes, frame_period_s, active_s : optional
-        Pace like a radar instead: frame ``f``'s byte ``k`` is produced at
-        ``f * frame_period_s + (k + 1) / frame_bytes * active_s`` (the chirps' LVDS
-        burst, ``active_s`` default the whole period) and a packet leaves when its
-        last byte is produced, as the card sends full 1456-byte packets (the one
-        holding a frame's last bytes waits for the next frame's first ones).
-    drop : float
-        Fraction of packets to drop, at random (never the first or the last).
-    drop_seq : iterable of int
-        Sequence numbers to drop as well (any, the first and the last included).
-    reorder : float
-        Fraction of packets sent after their successor.
-    """
-
-    def __init__(self, stream: bytes, *, host: str = "127.0.0.1", config_port: int = 0,
-                 data_port: int = DATA_PORT, rate_bytes_per_s: float | None = None,
-                 drop: float = 0.0, reorder: float = 0.0, seed: int = 0, max_seconds: float = 60.0,
-                 version: int = 0x0402, drop_seq=(), frame_bytes: int | None = None,
-                 frame_period_s: float | None = None, active_s: float | None = None):
-        if not host.startswith("127."):
-            raise RadarError("the emulator runs on loopback (127.0.0.0/8) only")
-        if (frame_bytes is None) != (frame_period_s is None):
-            raise RadarError("radar pacing needs both frame_bytes and frame_period_s")
-        self.stream = stream
-        self.host = host
-        self.data_port = data_port
-        self.rate = rate_bytes_per_s
-        self.frame_bytes = frame_bytes
-        self.frame_period_s = frame_period_s
-        self.active_s = active_s if active_s is not None else frame_period_s
-        self.max_seconds = max_seconds
-        self.version = version
-        rng = np.random.default_rng(seed)
-        n = -(-len(stream) // PAYLOAD)
-        dropped = {int(s) for s in np.flatnonzero(rng.random(n) < drop) + 1 if 1 < s < n}
-        self.dropped = sorted(dropped | {int(s) for s in drop_seq if 1 <= s <= n})
-        self._swap = set(int(s) for s in np.flatnonzero(rng.random(n) < reorder) + 1 if 1 < s < n - 1)
-        self.cfg_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.cfg_sock.bind((host, config_port))
-        self.cfg_sock.settimeout(0.05)
-        self.config_port = self.cfg_sock.getsockname()[1]
-        self.commands: list[int] = []
-        self.sent_packets = 0
-        self.t_start: float | None = None  # time.monotonic() when streaming began
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, daemon=True)
-        self._player: threading.Thread | None = None
-        self.done = threading.Event()
-
-    def release_time(self, byte_stop: int) -> float:
-        """Seconds after :attr:`t_start` at which the bytes before ``byte_stop`` have been
-        produced (radar pacing), or sent at the paced rate; 0 unpaced."""
-        if self.frame_bytes:
-            f, k = divmod(byte_stop - 1, self.frame_bytes)
-            return f * self.frame_period_s + (k + 1) / self.frame_bytes * self.active_s
-        return byte_stop / self.rate if self.rate else 0.0
-
-    def play(self, port: int | None = None, host: str = "127.0.0.1", *, start_at: float | None = None) -> Dca1000Emulator:
-        """Stream to ``host:port`` (loopback only; default port :attr:`data_port`) now,
-        in a thread, without a RECORD_START; ``start_at``: a ``time.monotonic()`` to
-        begin at. :attr:`done` is set when the stream has been sent."""
-        if not host.startswith("127."):
-            raise RadarError("the emulator streams to loopback (127.0.0.0/8) only")
-        addr = (host, self.data_port if port is None else port)
-        t_end = time.monotonic() + self.max_seconds
-
-        def run():
-            if start_at is not None:
-                time.sleep(max(0.0, start_at - time.monotonic()))
-            self._stream_to(addr, t_end)
-            self.done.set()
-
-        self._player = threading.Thread(target=run, daemon=True)
-        self._player.start()
-        return self
-
-    def start(self) -> Dca1000Emulator:
-        self._thread.start()
-        return self
-
-    def stop(self):
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=5)
-        if self._player is not None:
-            self._player.join(timeout=5)
-        self.cfg_sock.close()
-
-    def __enter__(self):
-        return self.start()
-
-    def __exit__(self, *exc):
-        self.stop()
-
-    def _serve(self):
-        t_end = time.monotonic() + self.max_seconds
-        while not self._stop.is_set() and time.monotonic() < t_end:
-            try:
-                buf, addr = self.cfg_sock.recvfrom(2048)
-            except TimeoutError:
-                continue
-            except OSError:
-                break
-            if len(buf) < 8 or struct.unpack_from("<H", buf, 0)[0] != HEADER:
-                continue
-            cmd = struct.unpack_from("<H", buf, 2)[0]
-            self.commands.append(cmd)
-            status = self.version if cmd == Command.READ_FPGA_VERSION else 0
-            self.cfg_sock.sendto(struct.pack("<HHHH", HEADER, cmd, status, FOOTER) + bytes(10), addr)
-            if cmd == Command.RECORD_START:
-                self._stream_to((addr[0], self.data_port), t_end)
-                self.done.set()
-
-    def _stream_to(self, addr, t_end):
-        if not addr[0].startswith("127."):
-            return  # never stream off the machine
-        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 8 << 20)
-        except OSError:
-            pass
-        dropped = set(self.dropped)
-        packets = list(packetize(self.stream))
-        order = list(range(len(packets)))
-        for s in sorted(self._swap):
-            i = s - 1
-            order[i], order[i + 1] = order[i + 1], order[i]
-        t0 = self.t_start = time.monotonic()
-        sent_bytes = 0
-        for i in order:
-            if self._stop.is_set() or time.monotonic() > t_end:
-                break
-            seq, bc, payload = packets[i]
-            sent_bytes += len(payload)
-            if seq in dropped:
-                continue
-            if self.rate or self.frame_bytes:
-                due = self.release_time(bc + len(payload)) if self.frame_bytes else sent_bytes / self.rate
-                ahead = due - (time.monotonic() - t0)
-                if ahead > 0.002:
-                    time.sleep(ahead)
-            while True:
-                try:
-                    sock.sendto(encode_data_packet(seq, bc, payload), addr)
-                    break
-                except BlockingIOError:  # pragma: no cover - full send buffer
-                    time.sleep(0.0005)
-            self.sent_packets += 1
-        sock.close()

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mmwave.io.pointcloud import POINT_FEATURES
+
 from .align import hybrid_align
 from .sequence import PointCloudSequence, SequenceError
 from .windows import make_windows
@@ -20,7 +22,7 @@ __all__ = ["FEATURE_SETS", "WindowSet", "build_windows"]
 FEATURE_SETS = {
     "xyz": ("x", "y", "z"),
     "xyzv": ("x", "y", "z", "velocity"),
-    "xyzvi": ("x", "y", "z", "velocity", "snr_db"),
+    "xyzvi": POINT_FEATURES,
 }
 
 

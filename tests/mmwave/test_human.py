@@ -167,8 +167,8 @@ def test_robot_ego_motion_moves_static_clutter_and_is_compensated(paper_cfg_loca
     """A static post seen from a robot driving at 0.5 m/s: Doppler -v cos(angle) in the
     radar's points, about zero after floor_points' ego compensation."""
     from mmwave.pipeline import Pipeline
+    from mmwave.recording import floor_points
     from mmwave.sim.human import FloorPoints
-    from mmwave.sim.recording import floor_points
 
     cfg = paper_cfg_local
     m = Mounting(1.6, 20.0, ego_velocity_mps=(0.0, 0.5))
@@ -191,7 +191,7 @@ def test_recording_keeps_the_raw_cube_on_request(paper_cfg_local, tmp_path):
     """The kept DCA1000 capture reads back and processes to the same points."""
     from mmwave.io.dca1000 import read_dca1000
     from mmwave.pipeline import Pipeline
-    from mmwave.sim.recording import SIM_PIPELINE, floor_points, simulate_recording
+    from mmwave.recording import SIM_PIPELINE, floor_points, simulate_recording
 
     cfg = paper_cfg_local
     sc = Script([Segment("walking", 1.0, 180.0)], start_xy=(0, 3.5), seed=0)

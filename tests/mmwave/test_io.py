@@ -22,7 +22,6 @@ from mmwave.io import (
 from mmwave.io.udp import (
     Command,
     Dca1000Control,
-    Dca1000Emulator,
     Reassembler,
     Recorder,
     encode_command,
@@ -32,6 +31,7 @@ from mmwave.io.udp import (
     parse_data_packet,
     parse_reply,
 )
+from mmwave.testing import Dca1000Emulator
 
 CFG = """\
 channelCfg {rx} 7 0
@@ -379,3 +379,13 @@ def test_record_cli_against_the_emulator(tmp_path, capsys):
     assert log["stream_bytes"] == len(stream) and log["n_missing_packets"] == 0
     assert (tmp_path / "adc_data_Raw_0.bin").read_bytes() == stream
     assert emu.commands[-1] == Command.RECORD_STOP
+
+
+def test_point_features_are_the_point_clouds_first_fields():
+    """The one spelling of the point features (the columns of points in sequences, streams
+    and simulated recordings) names the first fields of the chain's PointCloud record."""
+    from mmwave.dsp.pointcloud import POINT_FIELDS
+    from mmwave.io.pointcloud import POINT_FEATURES
+
+    assert POINT_FEATURES == ("x", "y", "z", "velocity", "snr_db")
+    assert POINT_FIELDS[:len(POINT_FEATURES)] == POINT_FEATURES

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import json
 import socket
-import threading
 import time
 
 import numpy as np
@@ -16,7 +15,8 @@ import pytest
 from mmwave.io import read_dca1000, write_dca1000
 from mmwave.io.dca1000 import frame_bytes
 from mmwave.io.live import Dca1000Stream
-from mmwave.io.udp import PAYLOAD, Dca1000Emulator, Reassembler, encode_data_packet, packetize
+from mmwave.io.udp import PAYLOAD, Reassembler, encode_data_packet, packetize
+from mmwave.testing import free_udp_port, play_when_bound, radar_emulator
 
 FB = 589_824
 
@@ -33,13 +33,10 @@ def capture(paper_cfg, tmp_path_factory):
     return paper_cfg, path.read_bytes(), read_dca1000(path, paper_cfg), path
 
 
-def _radar(stream, **kw):
+def _radar(stream, frame_period_s=0.1, **kw):
     """The emulator paced like the radar at 10 frames/s (the cfg's 100 ms period and
     8.9 ms of chirps), by default."""
-    kw.setdefault("frame_bytes", FB)
-    kw.setdefault("frame_period_s", 0.1)
-    kw.setdefault("active_s", 0.00893)
-    return Dca1000Emulator(stream, max_seconds=20, **kw)
+    return radar_emulator(stream, FB, frame_period_s, 0.00893, **kw)
 
 
 def _receive(cfg, emu, *, consume=None, **kw):
@@ -200,49 +197,17 @@ def test_reassembler_keeps_ranges_not_every_sequence_number():
     assert j.report()["missing_seq"] == [] and j.gaps == []
 
 
-def _free_udp_port_bound_soon(port, timeout=20.0):
-    """Wait until somebody has bound ``port`` on 127.0.0.1 (our bind then fails)."""
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            return True
-        finally:
-            s.close()
-        time.sleep(0.02)
-    return False
-
-
-def _free_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
 @pytest.mark.slow
 def test_process_live_cli_against_the_emulator(capture, tmp_path, capsys, repo):
     from mmwave.cli import main
     from mmwave.io.pointcloud import PointCloudSequence
 
     cfg, stream, cube, path = capture
-    port = _free_port()
-    emu = _radar(stream, drop_seq=[700])
-
-    def play():
-        if _free_udp_port_bound_soon(port):
-            emu.play(port)
-
-    th = threading.Thread(target=play, daemon=True)
-    th.start()
-    rc = main(["process", "--live", "--port", str(port), "--bind", "127.0.0.1", "--cfg",
-               str(repo / "cfg/radar/robhar_3x4.cfg"), "--out", str(tmp_path / "live.npz"), "--max-frames", "4",
-               "--idle-timeout", "1", "--quiet", "--raw-log", str(tmp_path / "raw.bin")])
-    th.join(5)
-    emu.stop()
+    port = free_udp_port()
+    with play_when_bound(_radar(stream, drop_seq=[700]), port, timeout_s=20.0):
+        rc = main(["process", "--live", "--port", str(port), "--bind", "127.0.0.1", "--cfg",
+                   str(repo / "cfg/radar/robhar_3x4.cfg"), "--out", str(tmp_path / "live.npz"), "--max-frames",
+                   "4", "--idle-timeout", "1", "--quiet", "--raw-log", str(tmp_path / "raw.bin")])
     assert rc == 0
     out = capsys.readouterr().out
     assert "4 frames received (1 incomplete, 1456 bytes missing; 0 skipped" in out and "1 lost" in out

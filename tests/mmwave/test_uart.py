@@ -11,7 +11,6 @@ from hypothesis import strategies as st
 from mmwave.io.uart import (
     MAGIC,
     CliError,
-    DemoEmulator,
     FrameReader,
     SerialFrameReader,
     UartFrameError,
@@ -21,6 +20,7 @@ from mmwave.io.uart import (
     record_stream,
     send_cfg,
 )
+from mmwave.testing import DemoEmulator
 
 
 def hand_built_sdk3(frame_number, pts, snr):

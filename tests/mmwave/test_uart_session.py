@@ -6,7 +6,8 @@ import json
 import pytest
 
 from mmwave.errors import ConfigError
-from mmwave.io.uart import DemoEmulator, UartSession, replay_file, send_cfg
+from mmwave.io.uart import UartSession, replay_file, send_cfg
+from mmwave.testing import DemoEmulator
 
 
 @pytest.fixture

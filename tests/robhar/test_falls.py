@@ -136,8 +136,8 @@ def test_fall_alert_metrics_count_detections_within_two_seconds_and_false_alarms
 @pytest.fixture(scope="module")
 def scenes(paper_cfg):
     """A forward fall and lying down on a bed (seen side-on), IF samples through the chain."""
+    from mmwave.recording import simulate_recording
     from mmwave.sim.human import Script, Segment
-    from mmwave.sim.recording import simulate_recording
 
     fall = Script([Segment("standing", 1.5, 0.0), Segment("falling", 1.0, params={"direction": "forward"}),
                    Segment("lying", 2.5)], start_xy=(0.3, 3.0), seed=7)

@@ -90,7 +90,7 @@ def test_sequence_files_keep_their_frame(tmp_path):
     assert back.filter_points(np.ones(len(back.points), bool)).coord_frame == "ros"
     none = PointCloudSequence.load(_seq(None).save(tmp_path / "n.npz"))
     assert none.coord_frame is None and "frame" not in np.load(tmp_path / "n.npz").files
-    # the file key handed over in extra (mmwave.sim.recording does) becomes the frame
+    # the file key handed over in extra (mmwave.recording does) becomes the frame
     assert _seq(None, extra={"frame": np.array("floor")}).coord_frame == "floor"
     with pytest.raises(FrameError, match="contradicts"):
         _seq("radar", extra={"frame": np.array("floor")})
@@ -175,8 +175,7 @@ def test_the_shared_files_say_ros(shared):
 
 # ------------------------------------------------------------------ weights
 def test_shipped_weights_record_frame_and_features():
-    from robhar.evaluate import model_frame, resolve_weights
-    from robhar.train import load_checkpoint
+    from robhar.weights import load_checkpoint, model_frame, resolve_weights
 
     for name, frame in (("mmactivity", "radar"), ("mmactivity_lpn_gru", "radar"), ("sim", "floor"),
                         ("sim_daily", "floor")):

@@ -201,9 +201,8 @@ def test_fast_path_equals_the_reference_on_random_inputs(name):
 
 @pytest.mark.parametrize("weights", ["mmactivity", "mmactivity_lpn_gru", "sim"])
 def test_fast_path_equals_the_reference_on_shipped_weights(weights):
-    from robhar.evaluate import resolve_weights
     from robhar.models.fast import fast_model
-    from robhar.train import load_checkpoint
+    from robhar.weights import load_checkpoint, resolve_weights
 
     ref, meta = load_checkpoint(resolve_weights(weights))  # the shipped state_dict still loads
     fast = fast_model(ref)
@@ -224,9 +223,9 @@ def test_fast_path_equals_the_reference_on_mmactivity_test_windows(shared):
     """On real windows (every 20th Test recording; the whole Test split agrees too, see
     RESULTS.md): same argmax, probabilities within 1e-5."""
     from robhar.data import MMActivity, build_windows
-    from robhar.evaluate import model_frame, resolve_weights
     from robhar.models.fast import fast_model
-    from robhar.train import load_checkpoint, predict_windows
+    from robhar.train import predict_windows
+    from robhar.weights import load_checkpoint, model_frame, resolve_weights
 
     root = shared / "data" / "mmactivity"
     if not root.is_dir():

@@ -32,9 +32,8 @@ TOKEN = "s3cret-token-for-tests"
 def scene(tmp_path_factory):
     """The sim source's frames of SCRIPT saved as a replayable sequence (floor frame)."""
     from mmwave.io.pointcloud import PointCloudSequence
-    from robhar.evaluate import resolve_weights
     from robhar.stream import open_source
-    from robhar.train import load_checkpoint
+    from robhar.weights import load_checkpoint, resolve_weights
 
     _, meta = load_checkpoint(resolve_weights("sim"))
     frames = list(open_source(f"sim:{SCRIPT}", cfg=meta["radar_cfg"], seed=0))

@@ -10,8 +10,8 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from mmwave import RadarConfig  # noqa: E402
+from mmwave.recording import simulate_recording  # noqa: E402
 from mmwave.sim.human import Script, Segment  # noqa: E402
-from mmwave.sim.recording import simulate_recording  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +119,7 @@ def test_simulate_dataset_command_and_training_data(tmp_path, capsys):
 @pytest.mark.slow
 def test_fit_hmm_predict_smooth_and_stream_cli(tmp_path, capsys, cfg):
     from robhar.cli import main
-    from robhar.evaluate import resolve_hmm
+    from robhar.weights import resolve_hmm
 
     h = resolve_hmm("sim")
     A = np.exp(h.log_trans)
@@ -157,7 +157,7 @@ def test_demo_writes_the_timeline_and_report(tmp_path, capsys):
 def test_stream_from_the_uart_demo_emulator(repo, tmp_path, capsys):
     """uart: source on a pty device that answers the CLI and streams demo frames."""
     pytest.importorskip("serial")
-    from mmwave.io.uart import DemoEmulator
+    from mmwave.testing import DemoEmulator
     from robhar.cli import main
 
     with DemoEmulator(frame_period_s=0.01, max_frames=40, seed=1) as dev:

@@ -5,9 +5,6 @@ radar's 10 frames/s; the chain and the sim model run frame by frame and events c
 from __future__ import annotations
 
 import json
-import socket
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -17,52 +14,23 @@ pytest.importorskip("torch")
 FB = 589_824
 
 
-def _free_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
-def _when_bound(port, fn, timeout=30.0):
-    """Call ``fn`` once somebody has bound ``port`` on 127.0.0.1 (our own bind fails)."""
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            s.bind(("127.0.0.1", port))
-        except OSError:
-            fn()
-            return
-        finally:
-            s.close()
-        time.sleep(0.02)
-
-
 @pytest.mark.slow
 def test_stream_from_the_dca1000_emulator(paper_cfg, repo, tmp_path, capsys):
     from mmwave.io import write_dca1000
-    from mmwave.io.udp import PAYLOAD, Dca1000Emulator
+    from mmwave.io.udp import PAYLOAD
     from mmwave.sim import Scene, parse_targets, simulate_if
+    from mmwave.testing import free_udp_port, play_when_bound, radar_emulator
     from robhar.cli import main
 
     cube = simulate_if(paper_cfg, Scene(parse_targets("2.0,0.8,10,-10;2.5,-0.6,-15,-15;1.8,0.4,0,-20")),
                        n_frames=2, seed=0)
     stream = write_dca1000(tmp_path / "sim.bin", cube, paper_cfg).read_bytes() * 12  # 24 frames, 2.4 s
-    emu = Dca1000Emulator(stream, frame_bytes=FB, frame_period_s=0.1, active_s=0.00893, drop_seq=[2000],
-                          max_seconds=20)
-    port = _free_port()
-    th = threading.Thread(target=_when_bound, args=(port, lambda: emu.play(port)), daemon=True)
-    th.start()
-    try:
+    port = free_udp_port()
+    with play_when_bound(radar_emulator(stream, FB, 0.1, 0.00893, drop_seq=[2000]), port):
         rc = main(["stream", "--source", f"dca1000:{port}", "--bind", "127.0.0.1", "--cfg",
                    str(repo / "cfg/radar/robhar_3x4.cfg"), "--mounting", "robhar", "--weights", "sim", "--smooth",
                    "none", "--idle-timeout", "1", "--out", str(tmp_path / "ev.jsonl"),
                    "--raw-log", str(tmp_path / "raw.bin")])
-    finally:
-        th.join(5)
-        emu.stop()
     assert rc == 0
     out = capsys.readouterr().out
     ev = [json.loads(x) for x in (tmp_path / "ev.jsonl").read_text().splitlines()]

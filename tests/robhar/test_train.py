@@ -87,7 +87,8 @@ def test_cli_evaluate_and_predict(small, tmp_path, capsys, shared):
 def test_export_torchscript_matches(small, tmp_path):
     from robhar.cli import main
     from robhar.export import example_inputs
-    from robhar.train import load_checkpoint, prepare_data, train
+    from robhar.train import prepare_data, train
+    from robhar.weights import load_checkpoint
 
     recipe, _ = small
     r1 = dict(recipe, train={**recipe["train"], "epochs": 1})
@@ -107,7 +108,7 @@ def test_shipped_mmactivity_model_beats_the_paper(shared, tmp_path):
     goal: 98.5 with at most 80k parameters), its macro-F1 recomputed here from the
     confusion matrix that `robhar evaluate --json` writes (the paper's 2PR/(P+R))."""
     from robhar.cli import main
-    from robhar.evaluate import resolve_weights
+    from robhar.weights import resolve_weights
 
     root = shared / "data" / "mmactivity"
     if not root.is_dir():

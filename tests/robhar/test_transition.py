@@ -216,9 +216,8 @@ def _two_activity_sequences(n=4, seed=0):
 def test_ctc_trained_frame_head_learns_and_decodes(tmp_path):
     torch = pytest.importorskip("torch")
     from robhar.ctc_head import decode_sequence, load_ctc_head, train_ctc_head
-    from robhar.evaluate import resolve_weights
     from robhar.models.frames import LPNBiLiLSTMFrames
-    from robhar.train import load_checkpoint
+    from robhar.weights import load_checkpoint, resolve_weights
 
     window, meta = load_checkpoint(resolve_weights("sim"))
     head = LPNBiLiLSTMFrames.from_window_model(window, meta["params"])

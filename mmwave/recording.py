@@ -1,8 +1,11 @@
 """A simulated recording: a scripted person in a room, IF samples through the chain,
 a labelled point-cloud sequence in the floor frame.
 
-The raw cube is made and processed a few frames at a time (memory stays bounded for
-long scenes); it can be kept as a DCA1000 ``.bin`` on request.
+It sits above the simulator (:mod:`mmwave.sim`, which makes IF samples and knows neither
+the chain nor the file formats), the chain (:mod:`mmwave.pipeline`) and the sequence
+file (:mod:`mmwave.io.pointcloud`), and joins them. The raw cube is made and processed a
+few frames at a time (memory stays bounded for long scenes); it can be kept as a
+DCA1000 ``.bin`` on request.
 """
 
 from __future__ import annotations
@@ -11,14 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import RadarConfig
-from ..errors import ParameterError
-from ..io.pointcloud import PointCloudSequence
-from ..mounting import ROBHAR_MOUNTING, Mounting
-from ..pipeline import Pipeline
-from .human import FloorPoints, Human, Script, Wall
-from .if_signal import Leakage, simulate_if
-from .scene import Scene
+from .config import RadarConfig
+from .errors import ParameterError
+from .io.pointcloud import POINT_FEATURES, PointCloudSequence
+from .mounting import ROBHAR_MOUNTING, Mounting
+from .pipeline import Pipeline
+from .sim.human import FloorPoints, Human, Script, Wall
+from .sim.if_signal import Leakage, simulate_if
+from .sim.scene import Scene
 
 __all__ = ["SIM_PIPELINE", "simulated_frames", "simulate_recording", "floor_points"]
 
@@ -26,8 +29,6 @@ __all__ = ["SIM_PIPELINE", "simulated_frames", "simulate_recording", "floor_poin
 #: (no peak grouping), which gives 15 to 40 points a frame for a walking person, about
 #: what TI's demo reports
 SIM_PIPELINE = {"peak_grouping": False}
-
-FEATURES = ("x", "y", "z", "velocity", "snr_db")
 
 
 def floor_points(cloud, mounting: Mounting, t: float, *, compensate_ego: bool = True) -> np.ndarray:
@@ -67,7 +68,7 @@ def simulated_frames(config: RadarConfig, script: Script, *, mounting: Mounting 
     labels = script.labels(frame_t + 0.5 * config.frame_active_time_s)
     writer = None
     if cube_path is not None:
-        from ..io.dca1000 import encode_frames
+        from .io.dca1000 import encode_frames
 
         writer = open(Path(cube_path), "wb")
     try:
@@ -98,9 +99,9 @@ def simulate_recording(config: RadarConfig, script: Script, *, mounting: Mountin
     frames = list(simulated_frames(config, script, mounting=mounting, **options))
     counts = [len(p) for _, p, _ in frames]
     offsets = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
-    points = np.concatenate([p for _, p, _ in frames]) if frames else np.zeros((0, len(FEATURES)), np.float32)
+    points = np.concatenate([p for _, p, _ in frames]) if frames else np.zeros((0, len(POINT_FEATURES)), np.float32)
     extra = {"timeline": np.array([f"{a:.3f},{b:.3f},{k}" for a, b, k in script.timeline]),
              "mounting": np.array([mounting.height_m, mounting.pitch_deg, *mounting.ego_velocity_mps]),
              "frame": np.array("floor")}
-    return PointCloudSequence(points, offsets, np.array([t for t, _, _ in frames]), FEATURES, label,
+    return PointCloudSequence(points, offsets, np.array([t for t, _, _ in frames]), POINT_FEATURES, label,
                               np.array([lab for _, _, lab in frames]), extra)
