@@ -170,13 +170,16 @@ def _add_chain_options(q):
     _add_strict(q)
     q.add_argument("--layout", default="auto", help="DCA1000 layout: auto, xwr14xx or xwr18xx")
     q.add_argument("--iq-order", default="auto", help="auto, i or q (which comes first)")
-    q.add_argument("--cfar", default="ca", choices=["ca", "go", "so", "os"], help="CFAR detector (default ca)")
-    q.add_argument("--cfar-mode", default="2d", choices=["2d", "range", "doppler"], help="CFAR window (default 2d)")
+    from .dsp.aoa import ESTIMATORS
+    from .dsp.cfar import CFAR_MODES, DETECTORS
+
+    # the choices are the registries' names: a registered detector or estimator is one here
+    q.add_argument("--cfar", default="ca", choices=sorted(DETECTORS), help="CFAR detector (default ca)")
+    q.add_argument("--cfar-mode", default="2d", choices=CFAR_MODES, help="CFAR window (default 2d)")
     q.add_argument("--pfa", type=float, default=1e-5, help="false-alarm probability per cell (default 1e-5)")
     q.add_argument("--guard", default="2,2", help="guard cells 'doppler,range' or one number (default 2,2)")
     q.add_argument("--train", default="4,8", help="training cells 'doppler,range' or one number (default 4,8)")
-    q.add_argument("--aoa", default="fft", choices=["fft", "bartlett", "capon", "music", "root-music", "esprit"],
-                   help="angle estimator (default fft)")
+    q.add_argument("--aoa", default="fft", choices=sorted(ESTIMATORS), help="angle estimator (default fft)")
     q.add_argument("--no-clutter-removal", action="store_true", help="keep static returns")
     q.add_argument("--min-range", type=float, default=None, help="drop points closer than this (m)")
     q.add_argument("--extended-velocity", action="store_true",
@@ -342,7 +345,15 @@ def cmd_tune_cfar(args) -> int:
     from . import tune
 
     cfg = load_config(args.cfg, board=args.board, strict=args.strict)
+    from .dsp.cfar import CFAR_MODES, DETECTORS
+    from .errors import ParameterError
+
     detectors = tuple(d.strip() for d in args.detectors.split(","))
+    for name, given, known in (("--detectors", detectors, sorted(DETECTORS)),
+                               ("--modes", tuple(m.strip() for m in args.modes.split(",")), CFAR_MODES)):
+        bad = [g for g in given if g not in known]
+        if bad:
+            raise ParameterError(f"{name}: unknown {', '.join(bad)} (choose from {', '.join(known)})")
     if ".." in args.pfa:
         lo, hi = (float(x) for x in args.pfa.split(".."))
         pfas = tuple(10.0 ** e for e in range(int(round(np.log10(lo))), int(round(np.log10(hi))) - 1, -1))

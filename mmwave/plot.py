@@ -6,44 +6,39 @@ from pathlib import Path
 
 import numpy as np
 
-from .dsp.doppler import doppler_bin_signed
-from .dsp.mimo import tdm_phase
+from .dsp.aoa.fft import FFTEstimator
+from .dsp.mimo import compensate_tdm_doppler
 
 __all__ = ["range_azimuth_map", "plot_frame"]
 
 
 def range_azimuth_map(doppler_cube: np.ndarray, pipe, *, n_angle: int = 64, frame: int = 0):
-    """Range-azimuth power: TDM-compensated azimuth row, zero-padded FFT over it, power
-    summed over Doppler bins (the zero-Doppler bin excluded when clutter was removed).
+    """Range-azimuth power: each cell TDM-compensated
+    (:func:`~mmwave.dsp.mimo.compensate_tdm_doppler`), the azimuth row's zero-padded FFT
+    spectrum (:meth:`mmwave.dsp.aoa.fft.FFTEstimator.spectra`, the chain's own angle
+    grid), power summed over Doppler bins (the zero-Doppler bin excluded when clutter
+    was removed).
 
     Parameters
     ----------
-    doppler_cube : ndarray, shape (frame, doppler, tx, rx, range)
+    doppler_cube : ndarray, shape (frame, doppler, tx, rx, range), Doppler shifted
 
     Returns
     -------
     azimuth_deg : (n_angle,) sorted, power : (n_angle, range)
     """
     cfg = pipe.config
-    x = doppler_cube[frame]  # (D, T, R, B)
-    D = x.shape[0]
-    comp = np.exp(-1j * tdm_phase(cfg, doppler_bin_signed(D), D))  # (D, T)
-    v = (x * comp[:, :, None, None]).reshape(D, cfg.n_tx * cfg.n_rx, -1)  # (D, V, B)
-    va = pipe.array
-    v = v / va.polarity[None, :, None]
-    row = va.azimuth_row
-    m = va.fft_index(row)
-    grid = np.zeros((D, n_angle, v.shape[-1]), complex)
-    grid[:, m, :] = v[:, row, :]
-    spec = np.abs(np.fft.fft(grid, axis=1)) ** 2  # (D, angle, B)
+    x = compensate_tdm_doppler(doppler_cube[frame], cfg)  # (D, T, R, B)
+    D, B = x.shape[0], x.shape[-1]
+    v = np.moveaxis(x.reshape(D, cfg.n_tx * cfg.n_rx, B), 1, -1)  # (D, B, V)
+    est = FFTEstimator(pipe.array, n_fft=n_angle, all_rows=False)
+    u, spec = est.spectra(v.reshape(D * B, -1))
+    spec = spec.reshape(D, B, -1)
     if pipe.clutter_removal:
         spec[D // 2] = 0
-    power = spec.sum(axis=0)
-    f = np.fft.fftfreq(n_angle) * n_angle
-    u = f / (n_angle * va.electrical_pitch)
-    order = np.argsort(u)
-    az = np.degrees(np.arcsin(np.clip(u[order], -1, 1)))
-    return az, power[order]
+    power = spec.sum(axis=0).T  # (angle, B)
+    az = np.degrees(np.arcsin(np.clip(u, -1, 1)))
+    return az, power
 
 
 def plot_frame(res, pipe, out, *, title: str = "", frame: int = 0):

@@ -34,11 +34,11 @@ from scipy import stats
 
 from .config import CfarCfg, RadarConfig
 from .dsp.cfar import alpha_ca, alpha_go_so, alpha_os, get_detector
-from .dsp.doppler import doppler_fft_last
-from .dsp.mimo import integrate_power_last
-from .dsp.range import range_fft, window_vector
+from .dsp.doppler import velocity_axis_mps
+from .dsp.range import range_axis_m, window_vector
 from .errors import ConfigError
 from .sim import Leakage, PointTarget, Scene, simulate_if, static_clutter
+from .stages import RangeDoppler, cfar_training_cells, run_stages
 
 __all__ = ["TuneScene", "SweepPoint", "TuneReport", "Recommendation", "clopper_pearson",
            "pd_ca_swerling0", "pd_ca_swerling1", "window_gain", "simulate_maps", "sweep",
@@ -140,6 +140,12 @@ class SimulatedMaps:
     clutter_removal: bool = False  # the maps had the mean over chirps removed (for the CFAR)
 
 
+def _front_half(config: RadarConfig, window):
+    """The chain's plain stages up to the integrated map (range FFT, clutter removal,
+    Doppler FFT, integration; :mod:`mmwave.stages`), all range bins."""
+    return RangeDoppler(window, window, remove_clutter=True, real_input=not config.is_complex).reference()
+
+
 def simulate_maps(config: RadarConfig, scene: TuneScene, *, progress: bool = False, window="hann") -> SimulatedMaps:
     """Simulate the scene's frames and return their integrated maps and cell roles."""
     from tqdm import tqdm
@@ -175,6 +181,7 @@ def simulate_maps(config: RadarConfig, scene: TuneScene, *, progress: bool = Fal
     clutter = static_clutter(scene.clutter, seed=scene.seed + 1, range_m=(0.5, 0.9 * B * dr)) if scene.clutter else []
     leak = Leakage(snr_db=scene.leakage_db) if scene.leakage_db is not None else None
     maps = np.empty((scene.frames, D, B), np.float32)
+    front = _front_half(config, window)
     for f in tqdm(range(scene.frames), desc="simulating", unit="frame", disable=not progress):
         amp_db = np.zeros(len(specs))
         if scene.swerling == 1:
@@ -184,16 +191,14 @@ def simulate_maps(config: RadarConfig, scene: TuneScene, *, progress: bool = Fal
                    for (d, r, snr), a in zip(specs, amp_db)]
         cube = simulate_if(config, Scene(targets + clutter), n_frames=1, range_migration=False, leakage=leak,
                            seed=int(rng.integers(2 ** 31)))
-        rf = range_fft(cube, window=window, real_input=not config.is_complex)
-        maps[f] = integrate_power_last(doppler_fft_last(rf, window=window, remove_clutter=True))[0]
-    valid = np.ones((D, B), bool)
-    valid[D // 2] = False  # zero Doppler is emptied by clutter removal
+        maps[f] = run_stages(front, {"cube": cube})["range_doppler"][0]
+    valid = cfar_training_cells(D, B, True)
     noise = valid.copy()
     for d, r, _ in specs:
         noise[max(d - gd, 0):d + gd + 1, max(r - gr, 0):r + gr + 1] = False
     noise[:, :3] = False  # leakage near zero range
     return SimulatedMaps(maps, valid, noise, specs, config.n_tx * config.n_rx,
-                         np.arange(B) * dr, (np.arange(D) - D // 2) * dv,
+                         range_axis_m(config), velocity_axis_mps(config),
                          (window_vector(window, C), window_vector(window, N)), True)
 
 
@@ -411,16 +416,14 @@ def tune_capture(config: RadarConfig, capture, *, exclude=(), detectors=("ca", "
     C, N = config.n_loops, config.n_samples
     B = N if config.is_complex else N // 2
     maps = np.empty((n, C, B), np.float32)
+    front = _front_half(config, "hann")
     for i, cube in enumerate(tqdm(cap.iter_frames(batch=1), total=n, desc="processing", unit="frame",
                                   disable=not progress)):
         if i >= n:
             break
-        rf = range_fft(cube, real_input=not config.is_complex)
-        maps[i] = integrate_power_last(doppler_fft_last(rf, remove_clutter=True))[0]
-    r_ax = np.arange(B) * config.range_resolution_m
-    v_ax = (np.arange(C) - C // 2) * config.velocity_resolution_mps
-    valid = np.ones((C, B), bool)
-    valid[C // 2] = False
+        maps[i] = run_stages(front, {"cube": cube})["range_doppler"][0]
+    r_ax, v_ax = range_axis_m(config), velocity_axis_mps(config)
+    valid = cfar_training_cells(C, B, True)
     noise = valid.copy()
     for r0, r1, v0, v1 in exclude:
         box = ((v_ax >= v0) & (v_ax <= v1))[:, None] & ((r_ax >= r0) & (r_ax <= r1))[None, :]

@@ -18,6 +18,7 @@ import numpy as np
 
 from ...boards import VirtualArray
 from ...errors import ParameterError, ShapeError
+from ..peaks import parabolic_offset
 
 __all__ = ["AngleEstimator", "AnglePeak", "ESTIMATORS", "register", "get_estimator", "peaks_1d",
            "angles_from_u"]
@@ -49,7 +50,7 @@ class AnglePeak:
 def peaks_1d(spec: np.ndarray, *, max_peaks: int = 1, rel_threshold: float = 0.5,
              cyclic: bool = False) -> list[tuple[float, float]]:
     """Local maxima of a 1-D spectrum, strongest first, refined by a parabola through
-    the log spectrum: ``(fractional index, value)``. Peaks below ``rel_threshold`` times
+    the log spectrum (:func:`~mmwave.dsp.peaks.parabolic_offset`): ``(fractional index, value)``. Peaks below ``rel_threshold`` times
     the largest are dropped."""
     s = np.asarray(spec, dtype=float)
     n = len(s)
@@ -70,10 +71,7 @@ def peaks_1d(spec: np.ndarray, *, max_peaks: int = 1, rel_threshold: float = 0.5
         a, b, c = s[(i - 1) % n], s[i], s[(i + 1) % n]
         delta = 0.0
         if (cyclic or 0 < i < n - 1) and a > 0 and b > 0 and c > 0:
-            la, lb, lc = np.log(a), np.log(b), np.log(c)
-            den = la - 2 * lb + lc
-            if den < 0:
-                delta = float(np.clip(0.5 * (la - lc) / den, -0.5, 0.5))
+            delta = parabolic_offset(np.log(a), np.log(b), np.log(c))
         out.append((i + delta, float(b)))
     return out
 
@@ -91,6 +89,9 @@ class AngleEstimator:
     """
 
     name = "base"
+    #: whether :meth:`estimate_arrays` reads ``snapshots`` (the cell's range-bin chirps):
+    #: the chain then hands them over from its range FFT
+    uses_snapshots = True
 
     def __init__(self, array: VirtualArray, *, max_peaks: int = 1, peak_threshold: float = 0.5):
         self.array = array

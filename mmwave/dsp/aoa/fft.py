@@ -6,6 +6,7 @@ import numpy as np
 from numba import njit
 from rocket_fft import c2c  # numba-callable FFT (see mmwave/dsp/_kernels.py)
 
+from ..peaks import parabolic_offset, parabolic_offsets
 from .base import AngleEstimator, angles_from_u, register
 
 
@@ -73,14 +74,9 @@ def _fft_angles(v, nf, az_ptr, az_idx, az_m, el_ptr, el_idx, pos_x, dz, equal_dz
             val = cand[b]
             if p > 0 and not (np.isfinite(val) and val >= peak_threshold * top):
                 continue
-            la = np.log(max(spec[b - 1 if b > 0 else nf - 1], 1e-300))
-            lb = np.log(max(spec[b], 1e-300))
-            lc = np.log(max(spec[b + 1 if b < nf - 1 else 0], 1e-300))
-            den = la - 2 * lb + lc
-            delta = 0.0
-            if den < 0:
-                delta = min(max(0.5 * (la - lc) / den, -0.5), 0.5)
-            f = b + delta
+            f = b + parabolic_offset(np.log(max(spec[b - 1 if b > 0 else nf - 1], 1e-300)),
+                                     np.log(max(spec[b], 1e-300)),
+                                     np.log(max(spec[b + 1 if b < nf - 1 else 0], 1e-300)))
             if f >= nf / 2:
                 f -= nf
             u_x = f / (nf * pitch)
@@ -126,6 +122,7 @@ class FFTEstimator(AngleEstimator):
     snapshot (the cell); ``snapshots`` are ignored."""
 
     name = "fft"
+    uses_snapshots = False
 
     def __init__(self, array, *, n_fft: int = 64, all_rows: bool = True, **kw):
         super().__init__(array, **kw)
@@ -157,6 +154,15 @@ class FFTEstimator(AngleEstimator):
             row[:, m] = v[:, idx]
             spec += np.abs(np.fft.fft(row, axis=1)) ** 2
         return spec
+
+    def spectra(self, cells) -> tuple[np.ndarray, np.ndarray]:
+        """The azimuth power spectra of many cells: ``cells`` (n, virtual), TDM-compensated
+        virtual-array vectors (the board's RX polarity still in). Returns ``u_x`` (n_fft,)
+        ascending (the direction cosine of each bin) and the summed row power spectra
+        (n, n_fft) in that order."""
+        spec = self._spectra(self._clean(np.atleast_2d(cells)))
+        order = np.argsort(self._grid)
+        return self._grid[order], spec[:, order]
 
     def azimuth_spectrum(self, v, vs):
         spec = self._spectra(v[None])[0]
@@ -192,10 +198,7 @@ class FFTEstimator(AngleEstimator):
         keep[:, 0] = True
         i = order
         ls = np.log(np.maximum(spec, 1e-300))
-        la, lb, lc = ls[ar, (i - 1) % nf], ls[ar, i], ls[ar, (i + 1) % nf]
-        den = la - 2 * lb + lc
-        delta = np.where(den < 0, np.clip(0.5 * (la - lc) / np.where(den < 0, den, -1), -0.5, 0.5), 0.0)
-        f = i + delta
+        f = i + parabolic_offsets(ls[ar, (i - 1) % nf], ls[ar, i], ls[ar, (i + 1) % nf])
         f = np.where(f >= nf / 2, f - nf, f)
         u_x = f / (nf * self.array.electrical_pitch)  # (n, k)
         cell_of = np.broadcast_to(np.arange(n)[:, None], (n, k))[keep]

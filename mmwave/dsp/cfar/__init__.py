@@ -9,6 +9,7 @@
 
 from .base import (
                    CFAR,
+                   CFAR_MODES,
                    DETECTORS,
                    CFARResult,
                    alpha_ca,
@@ -25,5 +26,5 @@ from .noise import NoiseModel
 from .order_statistic import OSCFAR
 from .so import SOCFAR
 
-__all__ = ["CFAR", "DETECTORS", "CFARResult", "alpha_ca", "alpha_go_so", "alpha_os", "get_detector",
+__all__ = ["CFAR", "CFAR_MODES", "DETECTORS", "CFARResult", "alpha_ca", "alpha_go_so", "alpha_os", "get_detector",
            "pfa_ca", "pfa_go_so", "pfa_os", "NoiseModel", "CACFAR", "GOCFAR", "OSCFAR", "SOCFAR"]

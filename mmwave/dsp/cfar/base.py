@@ -35,10 +35,13 @@ from ...errors import ParameterError, ShapeError
 from .calibration import alpha_go_so_many, alpha_os_many, key_set
 from .noise import NoiseModel
 
-__all__ = ["CFAR", "CFARResult", "register", "get_detector", "DETECTORS", "alpha_ca",
+__all__ = ["CFAR", "CFARResult", "register", "get_detector", "DETECTORS", "CFAR_MODES", "alpha_ca",
            "alpha_go_so", "alpha_os", "pfa_ca", "pfa_go_so", "pfa_os"]
 
 DETECTORS: dict[str, type] = {}
+
+#: the CFAR windows: over the range-Doppler plane, or along one axis of it
+CFAR_MODES = ("2d", "range", "doppler")
 
 
 def register(cls):
@@ -212,8 +215,8 @@ class CFAR:
                  noise_model: NoiseModel | None = None):
         if not 0 < pfa < 1:
             raise ParameterError(f"pfa must be in (0, 1), found {pfa}")
-        if mode not in ("2d", "range", "doppler"):
-            raise ParameterError(f"mode must be '2d', 'range' or 'doppler', found {mode!r}")
+        if mode not in CFAR_MODES:
+            raise ParameterError(f"mode must be one of {CFAR_MODES}, found {mode!r}")
         if n_channels < 1:
             raise ParameterError(f"n_channels must be >= 1, found {n_channels}")
         self.pfa = float(pfa)
