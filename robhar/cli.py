@@ -19,6 +19,26 @@ from .errors import ModelError, ParameterError, SourceError
 __all__ = ["main"]
 
 
+class _RegistryNames:
+    """The names of a registry (``module.attr``, a dict) as argparse ``choices``, read
+    when argparse first needs them: a registered model is a choice, and commands that
+    never look (``--help`` of another command) do not import torch for it."""
+
+    def __init__(self, module: str, attr: str):
+        self.module, self.attr = module, attr
+
+    def _names(self) -> list[str]:
+        import importlib
+
+        return sorted(getattr(importlib.import_module(self.module), self.attr))
+
+    def __iter__(self):
+        return iter(self._names())
+
+    def __contains__(self, name) -> bool:
+        return name in self._names()
+
+
 def _percentiles(n: np.ndarray) -> dict:
     if len(n) == 0:
         return {"min": None, "mean": None, "max": None, "p1": None, "p50": None, "p99": None}
@@ -653,7 +673,8 @@ def build_parser() -> argparse.ArgumentParser:
                "  # result as one process for the same global batch_size:\n"
                "  torchrun --standalone --nproc_per_node 2 -m robhar.cli train --config cfg/train/mmactivity.toml")
     tr.add_argument("--config", default=None, help="TOML recipe (default: the built-in one)")
-    tr.add_argument("--model", help="lpn-bililstm, lpn-gru, td-cnn-bilstm or td-cnn-mlp")
+    tr.add_argument("--model", choices=_RegistryNames("robhar.models", "MODELS"), metavar="MODEL",
+                    help="a registered model (%(choices)s; default: the recipe's)")
     tr.add_argument("--out", help="run directory (default runs/MODEL)")
     tr.add_argument("--epochs", type=int, help="override the recipe's epochs")
     tr.add_argument("--seed", type=int, help="override the recipe's training seed (weights init, SPCA, order)")

@@ -39,3 +39,19 @@ def test_help_has_examples(cmd):
     out = subprocess.run([sys.executable, "-m", "robhar.cli", *cmd, "--help"], capture_output=True,
                          text=True, check=True).stdout
     assert "example" in out
+
+
+def test_train_model_choices_are_the_registry(monkeypatch, capsys):
+    from robhar import models
+    from robhar.cli import build_parser
+
+    parser = build_parser()
+    with pytest.raises(SystemExit) as exc:
+        parser.parse_args(["train", "--model", "nope"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'nope'" in err
+    assert all(repr(name) in err for name in models.MODELS)
+    # a model registered later is a choice: nothing else lists the names
+    monkeypatch.setitem(models.MODELS, "my-model", models.LPNGRU)
+    assert build_parser().parse_args(["train", "--model", "my-model"]).model == "my-model"
