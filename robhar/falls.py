@@ -446,17 +446,19 @@ def plot_fall_curve(report: dict, path) -> Path:
            ylim=(0, 102))
     ax2.set_ylabel("false alarms per hour")
     ax2.set_yscale("symlog", linthresh=0.5)
+    ax2.set_ylim(bottom=0)  # a rate: symlog would otherwise mirror its axis below zero
     a1.legend(loc="lower left", fontsize=7)
     ax2.legend(loc="upper right", fontsize=7)
     o = report["operating"]
     a2.plot([o["false_alarms_per_hour"]], [o["detected_pct"]], "k*", ms=10, label=f"operating point ({op:g})")
     a2.set(xlabel="false alarms per hour", ylabel="falls detected (%)", xscale="symlog", ylim=(0, 102))
-    a2.axvline(0.5, color="g", lw=0.8, ls=":")
+    a2.set_xlim(left=0)
+    a2.axvline(0.5, color="g", lw=0.8, ls=":", label="goal: <= 0.5 / h, >= 99 %")
     a2.axhline(99, color="g", lw=0.8, ls=":")
     a2.legend(fontsize=7)
     hours = o["hours"]
     fig.suptitle(f"{o['falls']} falls in {hours:.2f} h: detected {o['detected']} "
-                 f"({o['detected_pct'] or 0:.1f} %), {o['false_alarms']} false alarms "
+                 f"({o['detected_pct'] or 0:.1f} %), {o['false_alarms']} false alarm{'' if o['false_alarms'] == 1 else 's'} "
                  f"({o['false_alarms_per_hour'] or 0:.2f} / h), latency median "
                  f"{(o['latency_median_s'] or float('nan')):.2f} s, p95 {(o['latency_p95_s'] or float('nan')):.2f} s",
                  fontsize=9)
