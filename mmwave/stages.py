@@ -55,7 +55,8 @@ __all__ = ["Stage", "Cells", "RangeFFT", "DopplerFFT", "Integrate", "RangeDopple
 class Stage(Protocol):
     """What the chain asks of a stage (see the module docstring)."""
 
-    name: str
+    @property
+    def name(self) -> str: ...
 
     @property
     def needs(self) -> tuple[str, ...]: ...
@@ -125,7 +126,7 @@ class RangeFFT:
     window: Any = "hann"
     n_fft: int | None = None
     real_input: bool | None = None
-    rx_phase: np.ndarray | None = None
+    rx_phase: Any = None  # n_tx * n_rx complex coefficients, or None
     name: str = "range_fft"
 
     needs = ("cube",)
@@ -192,7 +193,7 @@ class RangeDoppler:
     n_doppler_fft: int | None = None
     remove_clutter: bool = True
     real_input: bool | None = None
-    rx_phase: np.ndarray | None = None
+    rx_phase: Any = None  # n_tx * n_rx complex coefficients, or None
     n_bins: int | None = None
     name: str = "range_doppler"
 
@@ -453,7 +454,8 @@ class Angles:
         fcols, icols, amb, bounds = _point_columns(
             cell, az, el, rel, rng_m, vel, snr, r_idx, k_idx, f_idx, ambiguous, fov is not None,
             np.zeros(4) if fov is None else np.asarray(fov, dtype=float), F)
-        return [PointCloud(*fcols[:, a:b], *icols[:, a:b], amb[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
+        return [PointCloud(*fcols[:, a:b], *icols[:, a:b], amb[a:b])  # type: ignore[call-arg]  # 8 + 2 + 1 columns
+                for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 @njit(cache=True)
