@@ -105,6 +105,7 @@ def test_default_chain_is_fused_and_its_reference_is_plain(paper_cfg):
     assert "range_fft" in capon.stages[-1].needs
 
 
+@pytest.mark.slow
 def test_a_chain_of_your_own_stages(paper_cfg, cube):
     @dataclasses.dataclass(frozen=True)
     class StrongOnly:
@@ -164,6 +165,7 @@ def test_keep_picks_the_path_that_gives_what_is_asked(paper_cfg, cube):
 
 
 # ---------------------------------------------------------------- the stages reused
+@pytest.mark.slow
 def test_range_azimuth_map_puts_the_target_at_its_azimuth(paper_cfg, cube):
     from mmwave.plot import range_azimuth_map
 

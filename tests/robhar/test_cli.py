@@ -41,6 +41,7 @@ def test_help_has_examples(cmd):
     assert "example" in out
 
 
+@pytest.mark.slow  # imports torch (the models)
 def test_train_model_choices_are_the_registry(monkeypatch, capsys):
     from robhar import models
     from robhar.cli import build_parser
