@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -198,20 +198,19 @@ class Pipeline:
         rx_phase = (cfg.range_bias_rx_phase.rx_phase
                     if (self.calibrate and cfg.range_bias_rx_phase is not None) else None)
         B = self._valid.shape[1]
+        detect = Detect(self.detector, self._valid, self.range_axis, self.velocity_axis, self.range_fov_m,
+                        self.velocity_fov_mps, self.peak_grouping)
         # the fused stages compute range bins only as far as the field of view and the
         # CFAR window reach (the last bin in view, its neighbour and its window)
         n_bins = B
-        inside = np.flatnonzero(Detect(self.detector, self._valid, self.range_axis, self.velocity_axis,
-                                       self.range_fov_m, self.velocity_fov_mps)._ok[1])
-        fused = getattr(self.detector, "name", None) == "ca" and self.detector.mode == "2d"
-        if fused and len(inside):
+        inside = np.flatnonzero(detect._ok[1])
+        if detect.fused and len(inside):
             reach = max(self.detector.guard[1] + self.detector.train[1], 1)
             n_bins = int(min(B, inside[-1] + 1 + reach))
+            detect = replace(detect, n_bins=n_bins)
         fast = not getattr(self.estimator, "uses_snapshots", False)
         front = RangeDoppler(self.range_window, self.doppler_window, self.n_range_fft, self.n_doppler_fft,
                              self.clutter_removal, not cfg.is_complex, rx_phase, n_bins)
-        detect = Detect(self.detector, self._valid, self.range_axis, self.velocity_axis, self.range_fov_m,
-                        self.velocity_fov_mps, self.peak_grouping, n_bins)
         angles = Angles(cfg, self.estimator, self.range_axis, self.velocity_axis, self.n_range_fft,
                         self.n_doppler_fft, self.interpolate, self.tdm_compensation, self.extended_velocity,
                         self.ambiguity_ratio, self.clutter_removal, self.aoa_fov_deg)

@@ -363,12 +363,9 @@ def test_record_cli_against_the_emulator(tmp_path, capsys):
     stream = bytes(range(256)) * 4000
     emu = Dca1000Emulator(stream, host="127.0.0.2", config_port=0, data_port=0)
     # the recorder's data port must be known before the emulator streams to it
-    import socket
+    from mmwave.testing import free_udp_port
 
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    data_port = s.getsockname()[1]
-    s.close()
+    data_port = free_udp_port()
     emu.data_port = data_port
     with emu:
         rc = main(["record", "--out", str(tmp_path), "--host", "127.0.0.2", "--bind", "127.0.0.1",
