@@ -40,7 +40,14 @@ import numpy as np
 from numba import njit
 
 from .config import RadarConfig
-from .dsp.cfar.grouping import ca_plan, detect_peaks, detect_peaks_reference, fov_mask, peak_grouping
+from .dsp.cfar.grouping import (
+    ca_plan,
+    detect_peaks,
+    detect_peaks_reference,
+    fov_axes,
+    fov_mask,
+    peak_grouping,
+)
 from .dsp.doppler import doppler_bin_signed, doppler_fft_last, range_doppler_power
 from .dsp.mimo import disambiguate_velocity, integrate_power_last, slot_offsets_s, tdm_phase
 from .dsp.peaks import parabolic_offset, parabolic_offsets
@@ -249,13 +256,9 @@ class Detect:
 
     @cached_property
     def _ok(self):
-        ok_r = np.ones(len(self.range_axis), bool)
-        if self.range_fov_m is not None:
-            ok_r = (self.range_axis >= self.range_fov_m[0]) & (self.range_axis <= self.range_fov_m[1])
-        ok_d = np.ones(len(self.velocity_axis), bool)
-        if self.velocity_fov_mps is not None:
-            ok_d = (self.velocity_axis >= self.velocity_fov_mps[0]) & (self.velocity_axis <= self.velocity_fov_mps[1])
-        return ok_d, ok_r
+        """The field of view per axis: (doppler,), (range,) bool."""
+        return fov_axes(self.range_axis, self.velocity_axis, range_m=self.range_fov_m,
+                        velocity_mps=self.velocity_fov_mps)
 
     @cached_property
     def fused(self) -> bool:

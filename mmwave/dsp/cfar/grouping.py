@@ -12,7 +12,7 @@ from ...errors import ParameterError, ShapeError
 from ._kernels import _ca_peaks_2d
 from .noise import NoiseModel
 
-__all__ = ["peak_grouping", "fov_mask", "CAPlan", "ca_plan", "detect_peaks", "detect_peaks_reference"]
+__all__ = ["peak_grouping", "fov_axes", "fov_mask", "CAPlan", "ca_plan", "detect_peaks", "detect_peaks_reference"]
 
 
 @njit(cache=True)
@@ -99,15 +99,23 @@ def _peak_grouping_numpy(power, detections, range_only=False, cyclic_doppler=Tru
     return keep
 
 
-def fov_mask(shape, range_axis_m, velocity_axis_mps, *, range_m=None, velocity_mps=None) -> np.ndarray:
-    """Cells within ``range_m = (min, max)`` and ``velocity_mps = (min, max)``
-    (``cfarFovCfg`` directions 0 and 1); None leaves an axis open."""
+def fov_axes(range_axis_m, velocity_axis_mps, *, range_m=None, velocity_mps=None) -> tuple[np.ndarray, np.ndarray]:
+    """The field of view per axis: bool ``(doppler,)`` within ``velocity_mps = (min,
+    max)`` and ``(range,)`` within ``range_m = (min, max)`` (``cfarFovCfg`` directions
+    1 and 0); None leaves an axis open."""
     ok_r = np.ones(len(range_axis_m), bool)
     ok_v = np.ones(len(velocity_axis_mps), bool)
     if range_m is not None:
         ok_r = (range_axis_m >= range_m[0]) & (range_axis_m <= range_m[1])
     if velocity_mps is not None:
         ok_v = (velocity_axis_mps >= velocity_mps[0]) & (velocity_axis_mps <= velocity_mps[1])
+    return ok_v, ok_r
+
+
+def fov_mask(shape, range_axis_m, velocity_axis_mps, *, range_m=None, velocity_mps=None) -> np.ndarray:
+    """Cells within ``range_m = (min, max)`` and ``velocity_mps = (min, max)``
+    (:func:`fov_axes` as a ``(doppler, range)`` mask broadcast to ``shape``)."""
+    ok_v, ok_r = fov_axes(range_axis_m, velocity_axis_mps, range_m=range_m, velocity_mps=velocity_mps)
     return np.broadcast_to(ok_v[:, None] & ok_r[None, :], shape)
 
 
