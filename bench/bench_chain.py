@@ -17,11 +17,19 @@ shared with other work slows them alike), as the median over frames and passes:
 Each chain is timed in wall-clock time and in CPU time of its thread (``thread_time``:
 what the chain costs, without the time the scheduler gives to other processes).
 Compile time is reported apart: the first call in a fresh process with an empty numba
-cache (cold) and with the cache this leaves (warm start), for both paths.
+cache (cold) and with the cache this leaves (warm start), for both paths, on a frame of
+the scene (targets detected, so that every stage's kernels compile: a frame of zeros
+detects nothing and never reaches the angle stage's). Last, the fast chain alone
+(nothing interleaved: a stream's steady state), one frame at a time and batched,
+against the goals of 1.0 and 0.8 ms per frame.
+
+    python bench/bench_chain.py               # the whole run (OpenRadar installed on first use)
+    python bench/bench_chain.py --repeats 3   # fewer passes
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -122,25 +130,41 @@ def timed(fn):
     return out, (time.perf_counter() - t) * 1e3, (time.thread_time() - c) * 1e3
 
 
-def first_call_ms(cache_dir, reference: bool) -> float:
-    """The first call of a fresh process (imports done) with this numba cache folder."""
+def first_call_ms(cache_dir, frame_path, reference: bool) -> float:
+    """The first call of a fresh process (imports done) with this numba cache folder, on
+    the frame saved at ``frame_path`` (1, chirp, tx, rx, sample)."""
     call = "p.process(x, reference=True)" if reference else "p(x)"
     code = ("import time, numpy as np; from mmwave import RadarConfig; from mmwave.pipeline import Pipeline;"
             f"cfg = RadarConfig.from_ti_cfg({str(REPO / 'cfg/radar/robhar_3x4.cfg')!r});"
-            "x = np.zeros((1, *cfg.cube_shape), np.complex64); p = Pipeline(cfg);"
+            f"x = np.load({str(frame_path)!r}); p = Pipeline(cfg);"
             f"t = time.perf_counter(); {call}; print((time.perf_counter() - t) * 1e3)")
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONPATH=str(REPO))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     return float(out.stdout.strip().splitlines()[-1])
 
 
-def compile_times():
-    """{path: (cold ms, warm-start ms)} for the fast and the reference path."""
+def compile_times(frame):
+    """{path: (cold ms, warm-start ms)} for the fast and the reference path on ``frame``
+    (1, chirp, tx, rx, sample)."""
     res = {}
     for name, ref in (("fast", False), ("reference", True)):
         with tempfile.TemporaryDirectory() as d:
-            res[name] = (first_call_ms(d, ref), first_call_ms(d, ref))
+            path = Path(d) / "frame.npy"
+            np.save(path, frame)
+            res[name] = (first_call_ms(d, path, ref), first_call_ms(d, path, ref))
     return res
+
+
+def alone(pipe, cube, repeats):
+    """The fast chain by itself: (median ms per frame one frame at a time, median ms per
+    frame batched), wall."""
+    one, batch = [], []
+    for _ in range(repeats):
+        for f in range(len(cube)):
+            x = cube[f]
+            one.append(timed(lambda x=x: pipe(x))[1])
+        batch.append(timed(lambda: pipe(cube))[1] / len(cube))
+    return med(one), med(batch)
 
 
 class OpenRadar:
@@ -202,14 +226,18 @@ def med(v) -> float:
 
 
 def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--repeats", type=int, default=REPEATS, help=f"passes over the {FRAMES} frames (default "
+                    f"{REPEATS})")
+    repeats = max(1, ap.parse_args().repeats)
     cfg = RadarConfig.from_ti_cfg(REPO / "cfg/radar/robhar_3x4.cfg")
     cube = scene_cube(cfg)
     load0 = loadavg()
     print(f"machine: {machine()} (pinned to one core; 1 thread for numba, BLAS and scipy.fft)")
     print(f"load average before: {load0}")
     print(f"cube: {FRAMES} frames of {cfg.cube_shape} (chirp, tx, rx, sample), 12 targets; "
-          f"{REPEATS} interleaved passes")
-    comp = compile_times()
+          f"{repeats} interleaved passes")
+    comp = compile_times(cube[:1])
     pipe = Pipeline(cfg, max_peaks=1)
     pipe(cube[:1])
     pipe.process(cube[:1], reference=True)
@@ -225,7 +253,7 @@ def main():
         stages = {"fast": {k: [] for k in FAST_STAGES}, "reference": {k: [] for k in REF_STAGES},
                   "numpy": {k: [] for k in REF_STAGES}}
         o_wall, o_cpu, o_stage, o_points = [], [], {}, None
-        for _ in range(REPEATS):
+        for _ in range(repeats):
             for f in range(FRAMES):
                 x = cube[f]
                 for name, fn in (("fast", lambda x=x: pipe.process(x).timings_ms),
@@ -248,10 +276,11 @@ def main():
                     o_stage.setdefault(k, []).extend(v)
                 o_points = r["points_per_frame"]
         orad.close()
+    solo, solo_batch = alone(pipe, cube, repeats)
     load1 = loadavg()
 
     print(f"same points, fast and reference: {same_points(fast_pts, ref_pts)} ({n_ours:.1f} points/frame)")
-    print(f"compile (first call of a fresh process): fast {comp['fast'][0]:.0f} ms cold (empty numba cache), "
+    print(f"compile (first call of a fresh process, a frame with targets): fast {comp['fast'][0]:.0f} ms cold (empty numba cache), "
           f"{comp['fast'][1]:.0f} ms warm start (cached); reference {comp['reference'][0]:.0f} ms cold, "
           f"{comp['reference'][1]:.0f} ms warm start; cold ratio {comp['reference'][0] / comp['fast'][0]:.1f}x")
     print(f"\nper frame, median ms (wall)  {'reference':>10s} {'fast':>8s} {'numpy':>8s}")
@@ -281,6 +310,8 @@ def main():
             print(f"  vs openradar ({what}): fast {ow / med(src['fast']):.1f}x per frame, "
                   f"{ow / med(src['fast_batch']):.1f}x batched; reference {ow / med(src['reference']):.1f}x per "
                   f"frame, {ow / med(src['reference_batch']):.1f}x batched")
+    print(f"\nfast chain alone (not interleaved), median wall: {solo:.3f} ms per frame one at a time (goal 1.0), "
+          f"{solo_batch:.3f} ms per frame batched (goal 0.8)")
     print(f"\nload average after: {load1} (before: {load0})")
 
 

@@ -29,7 +29,6 @@ any sequence of stages; :func:`run_stages` runs one without it (the CFAR tuner d
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
@@ -37,7 +36,6 @@ from functools import cached_property
 from typing import Any, NamedTuple, Protocol
 
 import numpy as np
-from numba import njit
 
 from .config import RadarConfig
 from .dsp.cfar.grouping import (
@@ -50,7 +48,7 @@ from .dsp.cfar.grouping import (
 )
 from .dsp.doppler import doppler_bin_signed, doppler_fft_last, range_doppler_power
 from .dsp.mimo import disambiguate_velocity, integrate_power_last, slot_offsets_s, tdm_phase
-from .dsp.peaks import parabolic_offset, parabolic_offsets
+from .dsp.peaks import parabolic_offsets
 from .dsp.pointcloud import PointCloud
 from .dsp.range import apply_rx_phase, range_fft
 from .errors import ParameterError
@@ -305,9 +303,8 @@ class Angles:
     on its virtual-array vector, the angular field of view ``aoa_fov_deg`` (min az, max
     az, min el, max el) and one :class:`~mmwave.dsp.pointcloud.PointCloud` per frame.
 
-    ``fast``: from the fused stage's ``spectra``, in two numba kernels
-    (:func:`_detected_cells`, :func:`_point_columns`) around the estimator's own fast
-    path. Plain: from ``doppler_fft_last`` in numpy; estimators of a covariance
+    ``fast``: from the fused stage's ``spectra``, vectorized over every detection of every
+    frame around the estimator's own fast path (:meth:`_points_fast`). Plain: from ``doppler_fft_last`` in numpy; estimators of a covariance
     (``uses_snapshots``) also read the cell's range-bin chirps from ``range_fft``.
     """
 
@@ -332,10 +329,8 @@ class Angles:
         t = self._tables
         t["step_r"] = float(c.range_resolution_m * c.n_samples / self.n_range_fft)
         t["step_v"] = float(self.velocity_axis[1] - self.velocity_axis[0])
-        t["slot_ratio"] = np.ascontiguousarray(slot_offsets_s(c) / c.loop_time_s, dtype=float)
         t["signed"] = doppler_bin_signed(self.n_doppler_fft).astype(np.int64)
-        t["range_axis"] = np.ascontiguousarray(self.range_axis, dtype=float)
-        t["velocity_axis"] = np.ascontiguousarray(self.velocity_axis, dtype=float)
+        t["slot_ratio"] = slot_offsets_s(c) / c.loop_time_s  # tdm_phase's dT_slot / T_loop
         t["array"] = c.virtual_array
 
     @property
@@ -362,7 +357,7 @@ class Angles:
 
     def refine(self, power, f, k, r):
         """Sub-bin range (m) and velocity (m/s) of cells ``(f, k, r)`` of the map
-        ``power`` and the Doppler bin offset (the plain version of the fast kernel's)."""
+        ``power`` and the Doppler bin offset (both paths)."""
         D, R = power.shape[-2:]
         dr = np.zeros(len(r))
         dk = np.zeros(len(k))
@@ -431,124 +426,54 @@ class Angles:
         return clouds
 
     def _points_fast(self, power, spectra, cells: Cells) -> list[PointCloud]:
-        """:meth:`_points` from the fused stage's outputs: the detected cells' refinement,
-        SNR, TDM compensation and virtual-array vectors in one kernel
-        (:func:`_detected_cells`), the estimator's own fast path, then the points of every
-        frame in one more (:func:`_point_columns`)."""
+        """:meth:`_points` from the fused stage's outputs: the cells' virtual-array vectors
+        gathered from ``spectra`` (frame, tx, rx, doppler unshifted, range), refinement,
+        SNR and TDM compensation vectorized over every detection of every frame, the
+        estimator's own fast path (one numba kernel), and the points as column slices of
+        one table (:func:`_point_table`). The per-cell work is a few dozen numpy calls
+        over all cells, not a kernel: a numba kernel of it cost more to compile cold
+        (0.6 s) than it saved a frame (tens of microseconds)."""
         F = power.shape[0]
         f_idx, k_idx, r_idx, noise = cells
         n = len(f_idx)
         if n == 0:
             return [PointCloud.empty() for _ in range(F)]
-        t, cfg = self._tables, self.config
-        rng_m, vel, kk, snr, v_cells = _detected_cells(
-            power, spectra, f_idx, k_idx, r_idx, noise, t["range_axis"], t["velocity_axis"], t["step_r"],
-            t["step_v"], t["signed"], t["slot_ratio"], self.n_doppler_fft, self.interpolate,
-            self.tdm_compensation and not self._ext)
+        cfg, n_fft, t = self.config, self.n_doppler_fft, self._tables
+        rng_m, vel, dk = self.refine(power, f_idx, k_idx, r_idx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            snr = 10 * np.log10(power[f_idx, k_idx, r_idx] / noise)
+        v_cells = spectra[f_idx, :, :, (k_idx - n_fft // 2) % n_fft, r_idx]  # (n, tx, rx), unshifted bin
+        kk = t["signed"][k_idx] + dk
         ambiguous = np.zeros(n, bool)
         if self._ext:
-            wrap, ratio, c3 = disambiguate_velocity(v_cells.reshape(n, cfg.n_tx, -1), kk, cfg, self._tables["array"],
-                                                    n_fft=self.n_doppler_fft)
-            vel = vel + wrap * self.n_doppler_fft * t["step_v"]
+            wrap, ratio, v_cells = disambiguate_velocity(v_cells, kk, cfg, t["array"], n_fft=n_fft)
+            vel = vel + wrap * n_fft * t["step_v"]
             ambiguous = ratio >= self.ambiguity_ratio
-            v_cells = c3.reshape(n, -1)
-        cell, az, el, rel = self.estimator.estimate_arrays(v_cells)
-        fov = self.aoa_fov_deg
-        fcols, icols, amb, bounds = _point_columns(
-            cell, az, el, rel, rng_m, vel, snr, r_idx, k_idx, f_idx, ambiguous, fov is not None,
-            np.zeros(4) if fov is None else np.asarray(fov, dtype=float), F)
-        return [PointCloud(*fcols[:, a:b], *icols[:, a:b], amb[a:b])  # type: ignore[call-arg]  # 8 + 2 + 1 columns
-                for a, b in zip(bounds[:-1], bounds[1:])]
+        elif self.tdm_compensation:  # tdm_phase's formula, its slot ratios computed once
+            v_cells = v_cells * np.exp(-2j * np.pi * np.outer(kk / n_fft, t["slot_ratio"]))[:, :, None]
+        cell, az, el, rel = self.estimator.estimate_arrays(v_cells.reshape(n, -1))
+        return _point_table(F, f_idx[cell], rng_m[cell], vel[cell], az, el, snr[cell] + 10 * np.log10(
+            np.maximum(rel, 1e-12)), r_idx[cell], k_idx[cell], ambiguous[cell], self.aoa_fov_deg)
 
 
-@njit(cache=True)
-def _point_columns(cell, az, el, rel, rng_m, vel, snr, r_idx, k_idx, f_idx, ambiguous, use_fov, fov,
-                   n_frames):  # pragma: no cover - compiled
-    """The points' columns from the estimator's peaks (cell index, azimuth, elevation,
-    relative power): those inside the angular field of view ``fov`` (min az, max az,
-    min el, max el) when ``use_fov``, as :class:`PointCloud` rows: float32 (8, n) x, y, z
-    (``spherical_to_cartesian``), velocity, SNR (the cell's plus the peak's relative
-    power in dB), range, azimuth, elevation; int32 (2, n) range and Doppler bins; bool
-    (n,) velocity ambiguity; and each frame's slice ``bounds[f]:bounds[f + 1]`` (the
-    detections come in frame order)."""
-    n = len(cell)
-    keep = np.ones(n, np.bool_)
-    m = 0
-    for i in range(n):
-        if use_fov:
-            keep[i] = fov[0] <= az[i] <= fov[1] and fov[2] <= el[i] <= fov[3]
-        m += keep[i]
-    fc = np.empty((8, m), np.float32)
-    ic = np.empty((2, m), np.int32)
-    amb = np.empty(m, np.bool_)
+def _point_table(n_frames, f, rng_m, vel, az, el, snr, r_bin, d_bin, ambiguous, aoa_fov_deg) -> list[PointCloud]:
+    """One :class:`PointCloud` per frame from the points of all frames (n,) each, in
+    frame order (``f``): those inside ``aoa_fov_deg`` (min az, max az, min el, max el;
+    None: all), x, y, z by :func:`~mmwave.dsp.pointcloud.spherical_to_cartesian`'s
+    formula, as column slices of one float32 (8, n) and one int32 (2, n) table."""
+    if aoa_fov_deg is not None:
+        a0, a1, e0, e1 = aoa_fov_deg
+        keep = (az >= a0) & (az <= a1) & (el >= e0) & (el <= e1)
+        f, rng_m, vel, az, el, snr, r_bin, d_bin, ambiguous = (
+            x[keep] for x in (f, rng_m, vel, az, el, snr, r_bin, d_bin, ambiguous))
+    a, e = np.deg2rad(az), np.deg2rad(el)
+    fc = np.empty((8, len(f)), np.float32)
+    fc[0] = rng_m * np.cos(e) * np.sin(a)
+    fc[1] = rng_m * np.cos(e) * np.cos(a)
+    fc[2] = rng_m * np.sin(e)
+    fc[3], fc[4], fc[5], fc[6], fc[7] = vel, snr, rng_m, az, el
+    ic = np.stack([r_bin, d_bin]).astype(np.int32)
     bounds = np.zeros(n_frames + 1, np.int64)
-    j = 0
-    deg = np.pi / 180.0  # np.deg2rad
-    for i in range(n):
-        if not keep[i]:
-            continue
-        c = cell[i]
-        rg = rng_m[c]
-        a = az[i] * deg
-        e = el[i] * deg
-        fc[0, j] = rg * np.cos(e) * np.sin(a)
-        fc[1, j] = rg * np.cos(e) * np.cos(a)
-        fc[2, j] = rg * np.sin(e)
-        fc[3, j] = vel[c]
-        fc[4, j] = snr[c] + 10 * np.log10(max(rel[i], 1e-12))
-        fc[5, j] = rg
-        fc[6, j] = az[i]
-        fc[7, j] = el[i]
-        ic[0, j] = r_idx[c]
-        ic[1, j] = k_idx[c]
-        amb[j] = ambiguous[c]
-        bounds[f_idx[c] + 1] += 1
-        j += 1
-    for f in range(n_frames):
-        bounds[f + 1] += bounds[f]
-    return fc, ic, amb, bounds
-
-
-@njit(cache=True, error_model="numpy")
-def _detected_cells(power, spectra, f, k, r, noise, range_axis, velocity_axis, step_r, step_v, signed, slot_ratio,
-                    n_fft, interpolate, compensate):  # pragma: no cover - compiled
-    """Per detection (frame f, shifted Doppler bin k, range bin r, CFAR noise): the range
-    and velocity refined by a parabola through the log power (as :meth:`Angles.refine`),
-    the signed refined Doppler bin, the SNR in dB, and the cell's virtual-array vector
-    (n, tx * rx) from ``spectra`` (frame, tx, rx, doppler unshifted, range),
-    TDM-compensated at the refined bin when ``compensate`` (``exp(-j tdm_phase)``)."""
-    n = len(f)
-    D, B = power.shape[1], power.shape[2]
-    T, Rx = spectra.shape[1], spectra.shape[2]
-    h = n_fft // 2
-    rng = np.empty(n)
-    vel = np.empty(n)
-    kk = np.empty(n)
-    snr = np.empty(n)
-    cells = np.empty((n, T * Rx), np.complex128)
-    for i in range(n):
-        fi, ki, ri = f[i], k[i], r[i]
-        pc = power[fi, ki, ri]
-        dr = 0.0
-        dk = 0.0
-        if interpolate:
-            c = math.log(max(float(pc), 1e-30))
-            if 0 < ri < B - 1:
-                dr = parabolic_offset(math.log(max(float(power[fi, ki, ri - 1]), 1e-30)), c,
-                                      math.log(max(float(power[fi, ki, ri + 1]), 1e-30)))
-            dk = parabolic_offset(math.log(max(float(power[fi, (ki - 1) % D, ri]), 1e-30)), c,
-                                  math.log(max(float(power[fi, (ki + 1) % D, ri]), 1e-30)))
-        rng[i] = range_axis[ri] + dr * step_r
-        vel[i] = velocity_axis[ki] + dk * step_v
-        kk[i] = signed[ki] + dk
-        snr[i] = 10 * np.log10(pc / noise[i])
-        kr = (ki - h) % n_fft
-        for t in range(T):
-            comp = 1.0 + 0j
-            if compensate:
-                ph = 2 * np.pi * (kk[i] / n_fft) * slot_ratio[t]
-                comp = complex(np.cos(ph), -np.sin(ph))
-            for x in range(Rx):
-                val = spectra[fi, t, x, kr, ri]
-                cells[i, t * Rx + x] = val * comp if compensate else val
-    return rng, vel, kk, snr, cells
+    np.cumsum(np.bincount(f, minlength=n_frames), out=bounds[1:])
+    return [PointCloud(*fc[:, i:j], *ic[:, i:j], ambiguous[i:j])  # type: ignore[call-arg]  # 8 + 2 + 1 columns
+            for i, j in zip(bounds[:-1], bounds[1:])]

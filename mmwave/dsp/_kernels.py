@@ -79,21 +79,13 @@ def _range_fft_rows_impl(win, out, axes):  # pragma: no cover - typing
     return lambda win, out, axes: r2c(win, out, axes, True, 1.0, 1)
 
 
-def _is_real(x):  # pragma: no cover - replaced by its overload in numba
-    """Whether the array's samples are real (a constant of the compiled kernel)."""
-
-
-@overload(_is_real)
-def _is_real_impl(x):  # pragma: no cover - typing
-    real = not isinstance(x.dtype, types.Complex)
-    return lambda x: real
-
-
 @njit(cache=True, error_model="numpy")
-def _range_doppler(cube, w_r, w_d, remove_mean, n_range, n_doppler, nb):  # pragma: no cover - compiled
-    """(F, C, T, R, N) complex64 or float32 samples -> power (F, D, B) float32 (Doppler
-    shifted; range bins >= nb left zero; B = n_range, or n_range // 2 for real samples)
-    and spectra (F, T, R, D, nb) complex64 (unshifted).
+def _range_doppler(cube, w_r, w_d, remove_mean, power, spec, spec_f, win, rfa, rf, tmp, tf, mean, ax0,
+                  ax1):  # pragma: no cover - compiled
+    """(F, C, T, R, N) complex64 or float32 samples -> ``power`` (F, D, B) float32
+    (Doppler shifted; range bins >= nb left as given: zero) and ``spec`` (F, T, R, D, nb)
+    complex64, the spectra (unshifted), written through it and ``spec_f``, its float32
+    view (F, T, R, D, 2 nb).
 
     One antenna at a time, so that its chirps stay in cache: the range window, the range
     FFT (zero-padded to n_range; a real-input FFT for real samples), the mean over chirps
@@ -102,21 +94,19 @@ def _range_doppler(cube, w_r, w_d, remove_mean, n_range, n_doppler, nb):  # prag
     ``range_fft`` + ``_slow_time_last`` + scipy.fft + ``_power_shifted``, in the same order:
     the loops after the range FFT run per float lane on float32 views (re, im
     interleaved), which for a complex minus a complex, times a real, is the same.
+
+    Every array is allocated by the caller (:func:`_range_doppler_buffers`), the float
+    views included: numba compiles each ``np.zeros``/``np.empty``/``.view`` signature as
+    a function of its own (0.1 to 0.3 s each), which made most of this kernel's cold
+    compile time (see ``bench/bench_chain.py``). ``win`` (C, n_range) the windowed rows
+    (the columns past N stay zero: padding); ``rfa`` (C, n_range or n_range // 2 + 1)
+    complex64 range spectra and ``rf`` its float view; ``tmp`` (C, nb) complex64 and
+    ``tf`` its float view; ``mean`` (2 nb) float32; ``ax0``, ``ax1`` the int64 axes 0
+    and 1.
     """
     F, C, T, R, N = cube.shape
-    real = _is_real(cube)
-    B = n_range // 2 if real else n_range
-    D = n_doppler
-    power = np.zeros((F, D, B), np.float32)
-    spec = np.empty((F, T, R, D, nb), np.complex64)
-    win = np.zeros((C, n_range), cube.dtype)  # the columns past N stay zero (padding)
-    rfa = np.empty((C, n_range // 2 + 1 if real else n_range), np.complex64)
-    tmp = np.empty((C, nb), np.complex64)
-    mean = np.zeros(2 * nb, np.float32)
-    ax0 = np.zeros(1, np.int64)
-    ax1 = np.ones(1, np.int64)
-    rf = rfa.view(np.float32)
-    tf = tmp.view(np.float32)
+    D = power.shape[1]
+    nb = tmp.shape[1]
     L = 2 * nb
     inv = np.float32(1.0 / C)
     h = D // 2
@@ -143,9 +133,8 @@ def _range_doppler(cube, w_r, w_d, remove_mean, n_range, n_doppler, nb):  # prag
                     out = tf[c]
                     for b in range(L):
                         out[b] = (row[b] - mean[b]) * wc
-                sp = spec[f, t, r]
-                c2c(tmp, sp, ax0, True, 1.0, 1)  # along chirps
-                sf = sp.view(np.float32)
+                c2c(tmp, spec[f, t, r], ax0, True, 1.0, 1)  # along chirps
+                sf = spec_f[f, t, r]
                 for k in range(D):
                     row = sf[k]
                     prow = pf[k + h if k + h < D else k + h - D]
@@ -153,4 +142,19 @@ def _range_doppler(cube, w_r, w_d, remove_mean, n_range, n_doppler, nb):  # prag
                         re = row[2 * b]
                         im = row[2 * b + 1]
                         prow[b] += re * re + im * im
-    return power, spec
+
+
+def _range_doppler_buffers(cube, n_range, n_doppler, nb):
+    """The outputs and work arrays of :func:`_range_doppler` for samples ``cube`` (F, C,
+    T, R, N) complex64 or float32: (power, spec, spec_f, win, rfa, rf, tmp, tf, mean,
+    ax0, ax1)."""
+    F, C, T, R, N = cube.shape
+    real = not np.iscomplexobj(cube)
+    B = n_range // 2 if real else n_range
+    power = np.zeros((F, n_doppler, B), np.float32)
+    spec = np.empty((F, T, R, n_doppler, nb), np.complex64)
+    win = np.zeros((C, n_range), cube.dtype)
+    rfa = np.empty((C, n_range // 2 + 1 if real else n_range), np.complex64)
+    tmp = np.empty((C, nb), np.complex64)
+    return (power, spec, spec.view(np.float32), win, rfa, rfa.view(np.float32), tmp, tmp.view(np.float32),
+            np.zeros(2 * nb, np.float32), np.zeros(1, np.int64), np.ones(1, np.int64))

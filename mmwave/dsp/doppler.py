@@ -7,7 +7,7 @@ import scipy.fft as sfft
 
 from ..config import RadarConfig
 from ..errors import ParameterError, ShapeError
-from ._kernels import _range_doppler, _slow_time_last
+from ._kernels import _range_doppler, _range_doppler_buffers, _slow_time_last
 from .range import apply_rx_phase, range_fft, window_vector
 
 __all__ = ["doppler_fft", "doppler_fft_last", "velocity_axis_mps", "doppler_bin_signed",
@@ -168,5 +168,7 @@ def range_doppler_power(cube: np.ndarray, *, range_window="hann", doppler_window
         xk = np.ascontiguousarray(x.real if np.iscomplexobj(x) else x, dtype=np.float32)
     else:
         xk = np.ascontiguousarray(x, dtype=np.complex64)
-    power, spectra = _range_doppler(xk, w_r, w_d, bool(remove_clutter), n_range, n_doppler, nb)
+    bufs = _range_doppler_buffers(xk, n_range, n_doppler, nb)
+    _range_doppler(xk, w_r, w_d, bool(remove_clutter), *bufs)
+    power, spectra = bufs[0], bufs[1]
     return (np.ascontiguousarray(power[..., :B]) if power.shape[-1] > B else power), spectra

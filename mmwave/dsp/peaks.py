@@ -31,7 +31,9 @@ def parabolic_offset(la: float, lb: float, lc: float) -> float:  # pragma: no co
     den = a - 2.0 * b + c
     if not den < 0.0:
         return 0.0
-    return min(max(0.5 * (a - c) / den, -0.5), 0.5)
+    d = 0.5 * (a - c) / den
+    # clipped by conditionals: min/max compile as functions of their own in numba
+    return -0.5 if d < -0.5 else (0.5 if d > 0.5 else d)
 
 
 @njit(cache=True)

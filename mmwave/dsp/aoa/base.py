@@ -102,6 +102,8 @@ class AngleEstimator:
         self._az_x = self._e[self._az, 0]
         self._rows = [r for r in array.rows]
         self._row_z = np.array([self._e[r[0], 2] for r in self._rows])  # rows by physical height
+        self._dz = np.diff(self._row_z)  # the height steps between rows
+        self._equal_dz = len(self._dz) == 0 or bool(np.allclose(self._dz, self._dz[0]))
         self._pol = array.polarity
 
     def _clean(self, v: np.ndarray) -> np.ndarray:
@@ -120,8 +122,8 @@ class AngleEstimator:
         if len(self._rows) < 2:
             return 0.0
         ys = np.array([np.sum(v[r] * np.exp(-2j * np.pi * self._e[r, 0] * u_x)) for r in self._rows])
-        dz = np.diff(self._row_z)
-        if not np.allclose(dz, dz[0]):
+        dz = self._dz
+        if not self._equal_dz:
             # unequal row spacing: average the per-pair slopes, weighted by power
             slopes = np.angle(ys[1:] * np.conj(ys[:-1])) / (2 * np.pi * dz)
             w = np.abs(ys[1:] * ys[:-1])
@@ -136,8 +138,8 @@ class AngleEstimator:
         pos_x = self._e[:, 0]
         ys = np.stack([np.sum(v[:, r] * np.exp(-2j * np.pi * pos_x[r][None, :] * u_x[:, None]), axis=1)
                        for r in self._rows], axis=1)  # (n, rows)
-        dz = np.diff(self._row_z)
-        if not np.allclose(dz, dz[0]):
+        dz = self._dz
+        if not self._equal_dz:
             slopes = np.angle(ys[:, 1:] * np.conj(ys[:, :-1])) / (2 * np.pi * dz)
             w = np.abs(ys[:, 1:] * ys[:, :-1])
             return np.sum(slopes * w, axis=1) / np.maximum(np.sum(w, axis=1), 1e-30)

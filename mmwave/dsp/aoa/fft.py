@@ -2,114 +2,58 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
-from rocket_fft import c2c  # numba-callable FFT (see mmwave/dsp/_kernels.py)
 
 from ..peaks import parabolic_offset, parabolic_offsets
 from .base import AngleEstimator, angles_from_u, register
 
 
 @njit(cache=True, error_model="numpy")
-def _fft_angles(v, nf, az_ptr, az_idx, az_m, el_ptr, el_idx, pos_x, dz, equal_dz, pitch, max_peaks,
-                peak_threshold):  # pragma: no cover - compiled
-    """Peaks of every cell's summed row spectra, refined, and their elevation.
-
-    v : (n, virtual) complex128 cells (polarity removed); nf the padded FFT length
-    az_ptr, az_idx, az_m : the rows of the azimuth spectrum (CSR: row i is
-        az_idx[az_ptr[i]:az_ptr[i + 1]] at grid positions az_m[...])
-    el_ptr, el_idx : the rows by height for elevation; pos_x the phase positions' x,
-        dz the height steps between rows (equal_dz: all equal)
-    Returns cell index, azimuth, elevation (degrees) and power relative to the cell's
-    strongest peak of every peak kept: what ``FFTEstimator._estimate_arrays_numpy``
-    returns. The row spectra are one batched FFT per row over all cells; the rest runs
-    per cell without temporaries.
-    """
-    n, V = v.shape
-    kmax = min(max_peaks, nf)
-    n_rows = len(el_ptr) - 1
-    power = np.zeros((n, nf))
-    grid = np.zeros((n, nf), np.complex128)
-    sp = np.empty((n, nf), np.complex128)
-    ax1 = np.ones(1, np.int64)
-    for a in range(len(az_ptr) - 1):
-        grid[:] = 0
-        for i in range(n):
-            for j in range(az_ptr[a], az_ptr[a + 1]):
-                grid[i, az_m[j]] = v[i, az_idx[j]]
-        c2c(grid, sp, ax1, True, 1.0, 1)
-        for i in range(n):
-            for k in range(nf):
-                x = sp[i, k]
-                power[i, k] += x.real * x.real + x.imag * x.imag
-    cand = np.empty(nf)
-    ys = np.empty(max(n_rows, 1), np.complex128)
-    pick = np.empty(kmax, np.int64)
-    out_c = np.empty(n * kmax, np.int64)
-    out_az = np.empty(n * kmax)
-    out_el = np.empty(n * kmax)
-    out_rel = np.empty(n * kmax)
+def _fft_peaks(power, peak_threshold, cand, pick, vals, out_c, out_f, out_rel):  # pragma: no cover - compiled
+    """The peaks of every cell's summed row power spectrum ``power`` (n, nf) float64:
+    local maxima (cyclic), strongest first (the first of equal values), a further one
+    kept if it reaches ``peak_threshold`` of the strongest, each refined by a parabola
+    through the log spectrum. Work arrays from the caller: ``cand`` (nf,), ``pick`` (k,)
+    int64, ``vals`` (k,) (k the peaks per cell at most). Writes the cell index, the
+    fractional bin in [-nf/2, nf/2) and the power relative to the cell's strongest peak
+    of every peak kept into ``out_c``, ``out_f``, ``out_rel`` (n k,) and returns their
+    number, as ``FFTEstimator._estimate_arrays_numpy`` finds them. (No allocation, no
+    numpy scalar function, no min/max: each compiles as a function of its own in
+    numba, 0.05 to 0.3 s cold.)"""
+    n, nf = power.shape
+    kmax = len(pick)
     m_out = 0
     for i in range(n):
         spec = power[i]
-        for k in range(nf):  # local maxima, cyclic
+        for k in range(nf):
             left = spec[k - 1] if k > 0 else spec[nf - 1]
             right = spec[k + 1] if k < nf - 1 else spec[0]
-            cand[k] = spec[k] if (spec[k] >= left and spec[k] > right) else -np.inf
-        for p in range(kmax):  # strongest first (the first of equal values)
-            best = -1
-            for k in range(nf):
-                taken = False
-                for q in range(p):
-                    if pick[q] == k:
-                        taken = True
-                if taken:
-                    continue
-                if best < 0 or cand[k] > cand[best]:
+            cand[k] = spec[k] if (spec[k] >= left and spec[k] > right) else -math.inf
+        for p in range(kmax):
+            best = 0
+            for k in range(1, nf):
+                if cand[k] > cand[best]:
                     best = k
             pick[p] = best
-        top = cand[pick[0]]
+            vals[p] = cand[best]
+            cand[best] = -math.inf  # taken (a pick of -inf is never kept but the first)
+        top = vals[0]
         for p in range(kmax):
             b = pick[p]
-            val = cand[b]
-            if p > 0 and not (np.isfinite(val) and val >= peak_threshold * top):
+            val = vals[p]
+            if p > 0 and not (math.isfinite(val) and val >= peak_threshold * top):
                 continue
-            f = b + parabolic_offset(np.log(max(spec[b - 1 if b > 0 else nf - 1], 1e-300)),
-                                     np.log(max(spec[b], 1e-300)),
-                                     np.log(max(spec[b + 1 if b < nf - 1 else 0], 1e-300)))
-            if f >= nf / 2:
-                f -= nf
-            u_x = f / (nf * pitch)
-            u_z = 0.0
-            if n_rows >= 2:
-                for e in range(n_rows):
-                    y = 0j
-                    for j in range(el_ptr[e], el_ptr[e + 1]):
-                        q = el_idx[j]
-                        y += v[i, q] * np.exp(-2j * np.pi * pos_x[q] * u_x)
-                    ys[e] = y
-                if equal_dz:
-                    s = 0j
-                    for e in range(1, n_rows):
-                        s += ys[e] * np.conj(ys[e - 1])
-                    u_z = np.angle(s) / (2 * np.pi * dz[0])
-                else:
-                    num = 0.0
-                    wsum = 0.0
-                    for e in range(1, n_rows):
-                        z = ys[e] * np.conj(ys[e - 1])
-                        w = abs(ys[e] * ys[e - 1])
-                        num += np.angle(z) / (2 * np.pi * dz[e - 1]) * w
-                        wsum += w
-                    u_z = num / max(wsum, 1e-30)
-            u_z = min(max(u_z, -1.0), 1.0)
-            cos_el = np.sqrt(max(1 - u_z ** 2, 1e-12))
+            lo, mid, hi = spec[b - 1 if b > 0 else nf - 1], spec[b], spec[b + 1 if b < nf - 1 else 0]
+            f = b + parabolic_offset(math.log(lo if lo > 1e-300 else 1e-300), math.log(mid if mid > 1e-300 else 1e-300),
+                                     math.log(hi if hi > 1e-300 else 1e-300))
             out_c[m_out] = i
-            out_az[m_out] = np.degrees(np.arcsin(min(max(u_x / cos_el, -1.0), 1.0)))
-            out_el[m_out] = np.degrees(np.arcsin(u_z))
-            out_rel[m_out] = val / (top if np.isfinite(top) else 1.0)
+            out_f[m_out] = f - nf if f >= nf / 2 else f
+            out_rel[m_out] = val / (top if math.isfinite(top) else 1.0)
             m_out += 1
-    return out_c[:m_out], out_az[:m_out], out_el[:m_out], out_rel[:m_out]
+    return m_out
 
 
 @register
@@ -135,16 +79,11 @@ class FFTEstimator(AngleEstimator):
         self.n_fft = int(max(n_fft, max(int(rm.max()) + 1 for rm in self._row_m)))
         k = np.arange(self.n_fft)
         self._grid = np.where(k < self.n_fft // 2, k, k - self.n_fft) / (self.n_fft * array.electrical_pitch)
-        # the fast path's tables (_fft_angles): the rows as CSR arrays
-        self._az_ptr = np.cumsum([0] + [len(r) for r in self._row_idx]).astype(np.int64)
-        self._az_idx = np.concatenate(self._row_idx).astype(np.int64)
-        self._az_m = np.concatenate(self._row_m).astype(np.int64)
-        self._el_ptr = np.cumsum([0] + [len(r) for r in self._rows]).astype(np.int64)
-        self._el_idx = np.concatenate([np.asarray(r) for r in self._rows]).astype(np.int64)
-        self._dz = np.diff(self._row_z).astype(float) if len(self._rows) > 1 else np.ones(1)
-        self._equal_dz = bool(np.allclose(self._dz, self._dz[0]))
-        self._pos_x = np.ascontiguousarray(self._e[:, 0], dtype=float)
-        self._pitch = float(array.electrical_pitch)
+        # the fast path's table (estimate_arrays): each row's DFT matrix (its elements at
+        # grid positions m: X[f] = sum_m x_m exp(-2 pi j m f / n_fft), np.fft.fft's sign
+        # and scale)
+        f = np.arange(self.n_fft)
+        self._row_dft = [np.exp(-2j * np.pi * np.outer(m, f) / self.n_fft) for m in self._row_m]
 
     def _spectra(self, v):
         """Summed row power spectra of cells ``v`` (n, virtual) -> (n, n_fft)."""
@@ -173,13 +112,23 @@ class FFTEstimator(AngleEstimator):
     def estimate_arrays(self, cells, snapshots=None):
         """Local maxima of each cell's padded spectrum (cyclic in u_x), strongest first, a
         further peak kept if it reaches ``peak_threshold`` of the strongest; parabolic
-        refinement in the log spectrum; elevation as :meth:`elevation_u_batch`. One numba
-        kernel over the cells (:func:`_fft_angles`, the spectra as sums over precomputed
-        steering); :meth:`_estimate_arrays_numpy` is the plain version it reproduces."""
+        refinement in the log spectrum; elevation as :meth:`elevation_u_batch`. The row
+        spectra as products with precomputed DFT matrices (a few numpy calls for all
+        cells), the peaks in one numba kernel (:func:`_fft_peaks`);
+        :meth:`_estimate_arrays_numpy` is the plain version it reproduces."""
         v = np.ascontiguousarray(self._clean(np.atleast_2d(cells)), dtype=np.complex128)
-        return _fft_angles(v, self.n_fft, self._az_ptr, self._az_idx, self._az_m, self._el_ptr,
-                           self._el_idx, self._pos_x, self._dz, self._equal_dz, self._pitch, self.max_peaks,
-                           self.peak_threshold)
+        n, nf = len(v), self.n_fft
+        power = np.zeros((n, nf))
+        for idx, dft in zip(self._row_idx, self._row_dft):  # each row's DFT at the padded grid
+            y = v[:, idx] @ dft
+            power += y.real ** 2 + y.imag ** 2
+        k = min(self.max_peaks, nf)
+        cell, f, rel = np.empty(n * k, np.int64), np.empty(n * k), np.empty(n * k)
+        m = _fft_peaks(power, self.peak_threshold, np.empty(nf), np.empty(k, np.int64), np.empty(k), cell, f, rel)
+        cell, f, rel = cell[:m], f[:m], rel[:m]
+        u_x = f / (nf * self.array.electrical_pitch)
+        az, el = angles_from_u(u_x, self.elevation_u_batch(v[cell], u_x))
+        return cell, az, el, rel
 
     def _estimate_arrays_numpy(self, cells, snapshots=None):
         """The plain numpy version of :meth:`estimate_arrays` (the reference of its test):

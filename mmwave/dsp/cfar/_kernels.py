@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -428,7 +430,7 @@ def _strip_order_stats(z, lb_idx, lb_val, la_idx, la_val, cells, ncell, ks, out,
 
 # ------------------------------------------------ the chain's fused CA decision
 @njit(cache=True, error_model="numpy")
-def _ca_peaks_2d(power, rows, cells, opts):  # pragma: no cover - compiled
+def _ca_peaks_2d(power, rows, cells, opts, sat, idx, noise_out):  # pragma: no cover - compiled
     """CA-CFAR decision, field of view and peak grouping in one pass, listing detections.
 
     power : (M, D, R) float32 maps; only range columns ``< nb`` are read
@@ -438,8 +440,11 @@ def _ca_peaks_2d(power, rows, cells, opts):  # pragma: no cover - compiled
         cells, whether it may train (1/0; empty rows excluded) and whether it is in the
         field of view and in a row with noise (1/0)
     opts : int64 (g_d, g_r, t_d, t_r, cyclic, group, nb)
-    Returns (3, n) int64 frame, Doppler and range index and (n,) float64 noise estimate
-    of every detection, in ``np.nonzero`` order. A cell is tested only if it is in view
+    sat : (D + 2 (g_d + t_d) + 1, nb + 1) float64 zeros, the summed-area table
+    idx : (3, M D nb) int64, noise_out : (M D nb,) float64: filled with the frame,
+        Doppler and range index and the noise estimate of every detection, in
+        ``np.nonzero`` order; their number is returned. (The caller allocates every
+        array: each allocation signature compiles apart in numba, 0.1 to 0.3 s.) A cell is tested only if it is in view
     and (with ``group``) a local maximum as :func:`mmwave.dsp.cfar.grouping._group_cells`
     has it (> the 4 neighbours before it, >= the 4 after); its threshold is computed
     exactly as ``_halves_2d`` + ``CACFAR`` + ``CFAR.threshold`` compute it: the same
@@ -455,11 +460,7 @@ def _ca_peaks_2d(power, rows, cells, opts):  # pragma: no cover - compiled
     wd = g_d + t_d
     wr = g_r + t_r
     P = D + 2 * wd
-    sat = np.zeros((P + 1, nb + 1))
-    cap = M * D * nb  # at most every cell (np.empty: untouched pages cost nothing)
     n_out = 0
-    idx = np.empty((3, cap), np.int64)
-    noise_out = np.empty(cap)
     for m in range(M):
         for i in range(P):
             j = i - wd
@@ -499,12 +500,12 @@ def _ca_peaks_2d(power, rows, cells, opts):  # pragma: no cover - compiled
                         continue
                 n = count[d, r]
                 a = alpha[d, r]
-                if n == 0 or not np.isfinite(a):
+                if n == 0 or not math.isfinite(a):
                     continue  # no training cell: an infinite threshold
-                a0 = max(r - wr, 0)
-                a1 = max(r - g_r, 0)
-                b0 = min(r + g_r + 1, R)
-                b1 = min(r + wr + 1, R)
+                a0 = r - wr if r > wr else 0  # (conditionals, not max/min: cheaper to compile)
+                a1 = r - g_r if r > g_r else 0
+                b0 = r + g_r + 1 if r + g_r + 1 < R else R
+                b1 = r + wr + 1 if r + wr + 1 < R else R
                 # box(t, i0, i1, c0, c1) = t[i1, c1] - t[i0, c1] - t[i1, c0] + t[i0, c0]
                 lo = (sat[i1, r] - sat[i0, r] - sat[i1, a0] + sat[i0, a0]) \
                     - (sat[k1, r] - sat[k0, r] - sat[k1, a1] + sat[k0, a1])
@@ -519,4 +520,4 @@ def _ca_peaks_2d(power, rows, cells, opts):  # pragma: no cover - compiled
                     idx[2, n_out] = r
                     noise_out[n_out] = noise
                     n_out += 1
-    return idx[:, :n_out], noise_out[:n_out]
+    return n_out

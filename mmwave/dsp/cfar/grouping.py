@@ -219,8 +219,13 @@ def detect_peaks(power: np.ndarray, plan: CAPlan, *, grouping: bool = True, n_bi
     nb = p.shape[-1] if n_bins is None else int(n_bins)
     if nb < p.shape[-1] and plan.need > nb:
         raise ParameterError(f"the cells in view read range columns up to {plan.need}; only {nb} were computed")
-    idx, noise = _ca_peaks_2d(p, plan.rows, plan.cells, np.r_[plan.opts, int(bool(grouping)), nb])
-    return idx[0], idx[1], idx[2], noise
+    M, D = p.shape[0], p.shape[1]
+    g_d, t_d = int(plan.opts[0]), int(plan.opts[2])
+    cap = M * D * nb  # at most every cell (np.empty: untouched pages cost nothing)
+    idx, noise = np.empty((3, cap), np.int64), np.empty(cap)
+    n = _ca_peaks_2d(p, plan.rows, plan.cells, np.r_[plan.opts, int(bool(grouping)), nb],
+                     np.zeros((D + 2 * (g_d + t_d) + 1, nb + 1)), idx, noise)
+    return idx[0, :n], idx[1, :n], idx[2, :n], noise[:n]
 
 
 def detect_peaks_reference(power, detector, valid, fov, *, grouping: bool = True):
