@@ -23,7 +23,7 @@ from .sim.human import FloorPoints, Human, Script, Wall
 from .sim.if_signal import Leakage, simulate_if
 from .sim.scene import Scene
 
-__all__ = ["SIM_PIPELINE", "simulated_frames", "simulate_recording", "floor_points"]
+__all__ = ["SIM_PIPELINE", "simulated_frames", "simulate_recording", "floor_points", "floor_rows"]
 
 #: chain settings for simulated people: every CFAR cell above threshold becomes a point
 #: (no peak grouping), which gives 15 to 40 points a frame for a walking person, about
@@ -35,12 +35,20 @@ def floor_points(cloud, mounting: Mounting, t: float, *, compensate_ego: bool = 
     """A :class:`~mmwave.dsp.pointcloud.PointCloud` (radar frame) as ``(N, 5)`` float32
     rows ``x, y, z, velocity, snr_db`` in the floor frame at time ``t``; with
     ``compensate_ego`` the robot's own motion is taken out of the radial velocity."""
-    xyz = np.stack([cloud.x, cloud.y, cloud.z], -1).astype(float)
-    vel = np.asarray(cloud.velocity, dtype=float)
+    rows = np.column_stack([cloud.x, cloud.y, cloud.z, cloud.velocity, cloud.snr_db]) if len(cloud.x) else \
+        np.zeros((0, 5))
+    return floor_rows(rows, mounting, t, compensate_ego=compensate_ego)
+
+
+def floor_rows(points, mounting: Mounting, t: float, *, compensate_ego: bool = True) -> np.ndarray:
+    """Radar-frame rows ``(N, 5)`` (x, y, z, velocity, snr_db) in the floor frame at time
+    ``t``, float32 (:func:`floor_points` for rows)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 5)
+    xyz, vel = pts[:, :3], pts[:, 3]
     if len(xyz) and compensate_ego and np.any(mounting.ego_velocity):
         vel = vel - mounting.ego_doppler_mps(xyz)
     P = mounting.radar_to_floor(xyz, t) if len(xyz) else np.zeros((0, 3))
-    return np.column_stack([P, vel, np.asarray(cloud.snr_db, dtype=float)]).astype(np.float32)
+    return np.column_stack([P, vel, pts[:, 4]]).astype(np.float32)
 
 
 def simulated_frames(config: RadarConfig, script: Script, *, mounting: Mounting = ROBHAR_MOUNTING,

@@ -159,7 +159,7 @@ def cmd_train(args) -> int:
     if args.seed is not None:
         over["train.seed"] = args.seed
     if args.root:
-        over["data.root"] = args.root
+        over["data.root"] = args.root[0] if len(args.root) == 1 else list(args.root)
     recipe = load_recipe(args.config, **over)
     out = Path(args.out or f"runs/{recipe['model']['name']}")
     rep = train(recipe, out, resume=args.resume)
@@ -485,6 +485,16 @@ def cmd_simulate_scene(args) -> int:
     return 0
 
 
+def cmd_track_dataset(args) -> int:
+    from .track_data import write_track_dataset
+
+    s = write_track_dataset(args.scenes, args.out, max_distance_m=args.max_distance, min_frames=args.min_frames)
+    lab = ", ".join(f"{k or '(none)'} {v}" for k, v in sorted(s["frame_labels"].items(), key=lambda kv: -kv[1]))
+    print(f"wrote {s['recordings']} track recordings, {s['frames']} frames, to {args.out} (frame labels: {lab}); "
+          f"{args.out}/tracks.json")
+    return 0
+
+
 def cmd_simulate_dataset(args) -> int:
     from .simulate import MMACTIVITY_ACTIVITIES, PAPER_ACTIVITIES, simulate_dataset
 
@@ -678,7 +688,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--out", help="run directory (default runs/MODEL)")
     tr.add_argument("--epochs", type=int, help="override the recipe's epochs")
     tr.add_argument("--seed", type=int, help="override the recipe's training seed (weights init, SPCA, order)")
-    tr.add_argument("--root", help="MMActivity root (default $ROBHAR_SHARED/data/mmactivity)")
+    tr.add_argument("--root", action="append",
+                    help="MMActivity root (default $ROBHAR_SHARED/data/mmactivity), or a simulated dataset; "
+                         "repeated: several simulated datasets, each split into training and validation alike")
     tr.add_argument("--resume", action="store_true", help="continue from RUN/last.pt")
     tr.set_defaults(func=cmd_train)
 
@@ -920,6 +932,29 @@ def build_parser() -> argparse.ArgumentParser:
     _strict_arg(ss)
     ss.add_argument("--clutter", type=int, default=6, help="static room scatterers (default 6)")
     ss.set_defaults(func=cmd_simulate_scene)
+    td = sub.add_parser(
+        "track-dataset", formatter_class=fmt, help="tracked people of simulated scenes -> labelled training recordings",
+        description="Each robhar simulate-scene capture through the chain and the tracker as robhar stream --people "
+                    "runs them; every confirmed track's floor-frame points, from its first tentative frame to its "
+                    "deletion, as one recording whose frames carry the truth activity of the person the track "
+                    "stands for (the person it is matched to within --max-distance of the torso centre; none: an "
+                    "empty label, which no window takes). Written as a simulated dataset, "
+                    "OUT/discrete/<majority label>/<scene>_track<k>.npz, for robhar train beside robhar "
+                    "simulate-dataset's recordings (a recipe's [data] root may list several directories), and "
+                    "OUT/tracks.json (per scene the tracking figures, per track its frames and labels).",
+        epilog="examples:\n"
+               "  for s in $(seq 300 319); do robhar simulate-scene --people 3 --seconds 35 --seed $s --out "
+               "scenes/train/p3_$s; done\n"
+               "  robhar track-dataset scenes/train/* --out sim/tracks\n"
+               "  robhar train --config cfg/train/sim_people.toml --out runs/sim_people")
+    td.add_argument("scenes", nargs="+", help="robhar simulate-scene directories")
+    td.add_argument("--out", required=True, help="output dataset directory")
+    td.add_argument("--max-distance", type=float, default=0.5,
+                    help="largest distance across the floor from a track to the torso centre it stands for, m "
+                         "(default 0.5, as robhar evaluate --tracking)")
+    td.add_argument("--min-frames", type=int, default=15,
+                    help="leave out tracks of fewer frames (default 15: one 1.5 s window of the simulation model)")
+    td.set_defaults(func=cmd_track_dataset)
     sdy = sub.add_parser(
         "simulate-day", formatter_class=fmt, help="simulated days of daily living with falls -> labelled sequences",
         description="Long continuous recordings of one simulated person at home in front of the paper's radar "

@@ -22,9 +22,12 @@ def training_label_sequences(meta: dict, root=None, *, n_continuous: int = 40, s
     if d.get("dataset", "mmactivity") == "sim":
         from .data.simdata import SimDataset
 
-        ds = SimDataset(root or d["root"])
-        seqs = ds.load(ds.recordings("continuous"))
-        discrete = ds.load(ds.recordings("discrete", meta["classes"]))
+        roots = root or d["root"]
+        seqs, discrete = [], []
+        for r in roots if isinstance(roots, (list, tuple)) else [roots]:  # a recipe may list several datasets
+            ds = SimDataset(r)
+            seqs += ds.load(ds.recordings("continuous"))
+            discrete += ds.load(ds.recordings("discrete", meta["classes"]))
         if joined:  # more activity changes than the few continuous scenes hold
             from .data.continuous import make_continuous
 

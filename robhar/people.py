@@ -34,6 +34,7 @@ import numpy as np
 from mmwave.errors import FrameError
 from mmwave.frames import convert_points, needs_mounting
 from mmwave.io.pointcloud import POINT_FEATURES
+from mmwave.recording import floor_rows
 
 from .errors import DataError, ParameterError, SourceError
 
@@ -96,13 +97,9 @@ class MultiPersonRecognizer:
         pts = np.asarray(points, dtype=np.float32).reshape(-1, len(POINT_FEATURES))
         if self.frame == "radar" or len(pts) == 0:
             return pts.copy()
+        if self.frame == "floor":  # as the simulated recordings' points (mmwave.recording.floor_points)
+            return floor_rows(pts, self.mounting, t)
         out = pts.copy()
-        if self.frame == "floor":  # as mmwave.recording.floor_points
-            xyz = pts[:, :3].astype(np.float64)
-            if np.any(self.mounting.ego_velocity):
-                out[:, 3] = pts[:, 3] - self.mounting.ego_doppler_mps(xyz)
-            out[:, :3] = self.mounting.radar_to_floor(xyz, t)
-            return out
         out[:, :3] = convert_points(pts[:, :3], "radar", self.frame)
         return out
 

@@ -66,23 +66,37 @@ def load_recipe(path=None, **overrides) -> dict:
     return r
 
 
+def sim_recordings(roots, val_fraction: float, *, seed: int, classes) -> tuple[list, list]:
+    """The discrete recordings of one simulated dataset or several (a list of roots:
+    ``robhar track-dataset``'s beside ``robhar simulate-dataset``'s), each split by
+    whole recordings per activity folder (:meth:`SimDataset.validation_split`) alike:
+    (train paths, validation paths)."""
+    from .data.simdata import SimDataset
+
+    tr, va = [], []
+    for root in roots if isinstance(roots, (list, tuple)) else [roots]:
+        a, b = SimDataset(root).validation_split(val_fraction, seed=seed, classes=classes)
+        tr, va = tr + a, va + b
+    return tr, va
+
+
 def prepare_data(recipe: dict, *, limit_per_class: int | None = None):
     """Train and validation WindowSets from MMActivity's Train split (by recording)."""
     d = recipe["data"]
     feats = FEATURE_SETS[d["features"]]
     if d.get("dataset", "mmactivity") == "sim":  # a `robhar simulate-dataset` directory
-        from .data.simdata import SIM_CLASSES, SimDataset
+        from .data.sequence import PointCloudSequence
+        from .data.simdata import SIM_CLASSES
 
-        ds = SimDataset(d["root"])
         classes = tuple(d.get("classes") or SIM_CLASSES)
-        tr, va = ds.validation_split(d["val_fraction"], seed=d["split_seed"], classes=classes)
+        tr, va = sim_recordings(d["root"], d["val_fraction"], seed=d["split_seed"], classes=classes)
         if limit_per_class:
             tr = [p for c in classes for p in [q for q in tr if q.parent.name == c][:limit_per_class]]
             va = [p for c in classes for p in [q for q in va if q.parent.name == c][:max(1, limit_per_class // 3)]]
         kw = dict(classes=classes, window_s=d["window_s"], stride_frames=d["stride_frames"], size=d["align"],
                   features=feats, min_purity=d.get("min_purity", 0.0))
-        return (build_windows(ds.load(tr), seed=recipe["train"]["seed"], **kw),
-                build_windows(ds.load(va), seed=recipe["train"]["seed"] + 1, **kw))
+        return (build_windows([PointCloudSequence.load(p) for p in tr], seed=recipe["train"]["seed"], **kw),
+                build_windows([PointCloudSequence.load(p) for p in va], seed=recipe["train"]["seed"] + 1, **kw))
     ds = MMActivity(d.get("root"), near_field_m=d.get("near_field_m"))
     tr, va = ds.validation_split(d["val_fraction"], seed=d["split_seed"])
     if limit_per_class:
