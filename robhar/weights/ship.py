@@ -1,0 +1,70 @@
+"""Ship a trained run as a named model of this folder: ``RUN/best.pt`` -> ``NAME.pt`` with
+what a user of the shipped model needs in its meta, and its HMM and per-epoch figures
+beside it.
+
+    python robhar/weights/ship.py runs/sim_people_s0 sim --radar-cfg cfg/radar/robhar_3x4.cfg \\
+        --test runs/sim_people_s0/test_discrete.json --trained-with "robhar train ..." --trained-with "..."
+
+Added to the checkpoint's meta (the weights are copied unchanged, checked after writing):
+``radar_cfg`` (the text of the radar .cfg the training data was made with: ``robhar
+simulate-scene``, ``robhar stream --source sim:`` and the demo read it), ``test`` (the
+``robhar evaluate --json`` report of the held-out test set), ``trained_with`` (the
+commands, in order) and, with ``--frame-note``, ``frame_note``. ``RUN/best_hmm.json``
+(``robhar fit-hmm``) becomes ``NAME_hmm.json`` and ``RUN/metrics.jsonl``
+``NAME_metrics.jsonl``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+
+
+def ship(run, name: str, *, radar_cfg=None, test=None, trained_with=(), frame_note=None, dest=HERE) -> Path:
+    """Write ``dest/NAME.pt`` (and its HMM and metrics) from the run directory ``run``;
+    returns the checkpoint's path."""
+    import torch
+
+    run, dest = Path(run), Path(dest)
+    ck = torch.load(run / "best.pt", weights_only=False)
+    meta = ck["meta"]
+    if radar_cfg is not None:
+        meta["radar_cfg"] = Path(radar_cfg).read_text()
+    if test is not None:
+        meta["test"] = json.loads(Path(test).read_text())
+    if trained_with:
+        meta["trained_with"] = list(trained_with)
+    if frame_note:
+        meta["frame_note"] = frame_note
+    out = dest / f"{name}.pt"
+    torch.save({"state_dict": ck["state_dict"], "meta": meta}, out)
+    back = torch.load(out, weights_only=False)["state_dict"]
+    if set(back) != set(ck["state_dict"]) or not all(torch.equal(back[k], ck["state_dict"][k]) for k in back):
+        raise RuntimeError(f"{out}: the weights written differ from {run / 'best.pt'}")
+    for src, suffix in (("best_hmm.json", "_hmm.json"), ("metrics.jsonl", "_metrics.jsonl")):
+        if (run / src).is_file():
+            shutil.copyfile(run / src, dest / f"{name}{suffix}")
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("run", help="run directory of robhar train (best.pt; best_hmm.json, metrics.jsonl if there)")
+    ap.add_argument("name", help="the shipped model's name (NAME.pt)")
+    ap.add_argument("--radar-cfg", help="the radar .cfg the training data was made with")
+    ap.add_argument("--test", help="robhar evaluate --json report of the test set")
+    ap.add_argument("--trained-with", action="append", default=[], help="a command of the recipe (repeat, in order)")
+    ap.add_argument("--frame-note", help="why the input frame is what meta['frame'] says")
+    a = ap.parse_args(argv)
+    print(ship(a.run, a.name, radar_cfg=a.radar_cfg, test=a.test, trained_with=a.trained_with,
+               frame_note=a.frame_note))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
