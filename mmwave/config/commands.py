@@ -341,6 +341,9 @@ def _read_range_bias(args, path, line) -> RangeBiasRxPhase:
     if not all(math.isfinite(v) for v in vals):
         raise ConfigError(f"{name} values must be finite numbers", path=path, line=line,
                           field=name)
+    # kept at the text's precision, as every other number (units.quantize): 12
+    # significant digits, what format_value writes back, so that the file round-trips
+    vals = [quantize(v) for v in vals]
     if len(vals) < 1 or (len(vals) - 1) % 2:
         raise ConfigError(f"{name} takes a range bias and re/im pairs (an odd count), "
                           f"found {len(vals)} values", path=path, line=line, field=name)

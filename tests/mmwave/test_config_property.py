@@ -18,7 +18,7 @@ import math
 import warnings
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from mmwave.config import RadarConfig
@@ -291,6 +291,11 @@ def mutated_cfgs(draw):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @pytest.mark.slow
 @given(mutated_cfgs())
+# found by this test: a range bias of 13 significant digits was kept unrounded and written
+# back at 12 (compRangeBiasAndRxChanPhase now keeps the text's precision, as the others)
+@example(text="sensorStop\nprofileCfg 0 60 2 0 17 0 0 5 0 16 1000 0 0 0\nchirpCfg 0 0 0 0 0 0 0 1\n"
+              "frameCfg 0 0 1 0 0.038 1 0\ncompRangeBiasAndRxChanPhase 1000.208984375 0.123456789012345 1\n"
+              "adcCfg 0 0\nadcbufCfg 0 0 0 0\nlowPower 0 0\nchannelCfg 1 1 0\n")
 def test_mutated_cfg_gives_config_errors_only(text):
     try:
         cfg, _ = _parse(text)
