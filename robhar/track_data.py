@@ -158,6 +158,14 @@ def write_track_dataset(scene_dirs, out_dir, *, mounting=None, params=None, max_
     from tqdm import tqdm
 
     out = Path(out_dir)
+    scene_dirs = [Path(d) for d in scene_dirs]
+    names = [d.name for d in scene_dirs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:  # recordings are named by the scene directory's name
+        raise DataError(f"scene directories of the same name would write the same recordings: {twice}")
+    if (out / "discrete").is_dir() and any((out / "discrete").rglob("*.npz")):
+        raise DataError(f"{out} already holds track recordings: give a new or empty directory (nothing is "
+                        "overwritten)")
     summary = {"max_distance_m": max_distance_m, "min_frames": min_frames, "scenes": []}
     n_rec = n_frames = 0
     labels = Counter()

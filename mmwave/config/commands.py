@@ -313,6 +313,13 @@ class RangeBiasRxPhase:
     range_bias_m: float
     rx_phase: tuple[complex, ...]
 
+    def __post_init__(self):
+        # kept at the text's precision, as every other number (units.quantize): 12
+        # significant digits, what format_value writes back, so that a file round-trips
+        object.__setattr__(self, "range_bias_m", quantize(self.range_bias_m))
+        object.__setattr__(self, "rx_phase", tuple(complex(quantize(complex(z).real), quantize(complex(z).imag))
+                                                   for z in self.rx_phase))
+
 
 @dataclass(frozen=True)
 class RawCommand:
@@ -341,9 +348,6 @@ def _read_range_bias(args, path, line) -> RangeBiasRxPhase:
     if not all(math.isfinite(v) for v in vals):
         raise ConfigError(f"{name} values must be finite numbers", path=path, line=line,
                           field=name)
-    # kept at the text's precision, as every other number (units.quantize): 12
-    # significant digits, what format_value writes back, so that the file round-trips
-    vals = [quantize(v) for v in vals]
     if len(vals) < 1 or (len(vals) - 1) % 2:
         raise ConfigError(f"{name} takes a range bias and re/im pairs (an odd count), "
                           f"found {len(vals)} values", path=path, line=line, field=name)

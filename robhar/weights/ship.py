@@ -11,7 +11,8 @@ simulate-scene``, ``robhar stream --source sim:`` and the demo read it), ``test`
 ``robhar evaluate --json`` report of the held-out test set), ``trained_with`` (the
 commands, in order) and, with ``--frame-note``, ``frame_note``. ``RUN/best_hmm.json``
 (``robhar fit-hmm``) becomes ``NAME_hmm.json`` and ``RUN/metrics.jsonl``
-``NAME_metrics.jsonl``.
+``NAME_metrics.jsonl``; where the run has none, the previous model's is removed (git
+keeps it), so that no HMM of other weights stays beside these.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ def ship(run, name: str, *, radar_cfg=None, test=None, trained_with=(), frame_no
     for src, suffix in (("best_hmm.json", "_hmm.json"), ("metrics.jsonl", "_metrics.jsonl")):
         if (run / src).is_file():
             shutil.copyfile(run / src, dest / f"{name}{suffix}")
+        elif (dest / f"{name}{suffix}").is_file():  # the previous model's: it does not belong to these weights
+            (dest / f"{name}{suffix}").unlink()
+            print(f"removed {dest / f'{name}{suffix}'} (the run has no {src})", file=sys.stderr)
     return out
 
 

@@ -106,3 +106,33 @@ def test_elevation_and_powers(array):
 def test_bad_subarray_is_refused(array):
     with pytest.raises(ValueError, match="subarray length"):
         get_estimator("esprit", array, subarray=9)
+
+
+# ------------------------------------------------ the FFT estimator's fast path
+@pytest.mark.parametrize("tx_order", [(0, 2, 1), (0, 2, 0), (0, 0)])
+@pytest.mark.parametrize("max_peaks, threshold", [(1, 0.5), (3, 0.5), (100, 0.3)])
+def test_fft_estimator_fast_path_equals_its_numpy_version(tx_order, max_peaks, threshold):
+    """estimate_arrays (DFT-matrix spectra, the numba peak search) against
+    _estimate_arrays_numpy (np.fft, argsort): the same peaks, angles and powers for random
+    cells, all-zero cells, more peaks asked than there are maxima, and a TX repeated in
+    the frame (elements sharing a grid position count once, in both)."""
+    from mmwave.dsp.aoa.fft import FFTEstimator
+
+    va = virtual_array("IWR1843BOOST", tx_order)
+    est = FFTEstimator(va, max_peaks=max_peaks, peak_threshold=threshold)
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=(120, va.n_virtual)) + 1j * rng.normal(size=(120, va.n_virtual))
+    v[:3] = 0
+    fast, ref = est.estimate_arrays(v), est._estimate_arrays_numpy(v)
+    assert len(fast[0]) == len(ref[0]) >= 120
+    np.testing.assert_array_equal(fast[0], ref[0])
+    for a, b in zip(fast[1:], ref[1:]):
+        np.testing.assert_allclose(a, b, atol=1e-6)
+
+
+def test_an_estimator_needs_one_peak_at_least():
+    from mmwave.dsp.aoa.fft import FFTEstimator
+    from mmwave.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="max_peaks must be at least 1"):
+        FFTEstimator(virtual_array("IWR1843BOOST", (0, 2, 1)), max_peaks=0)

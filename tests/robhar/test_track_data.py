@@ -88,6 +88,9 @@ def test_track_dataset_command_and_a_recipe_of_two_roots(two_people, tmp_path, c
     assert main(["track-dataset", str(two_people), "--out", str(out), "--min-frames", "15"]) == 0
     assert "track recordings" in capsys.readouterr().out
     summary = json.loads((out / "tracks.json").read_text())
+    # nothing is overwritten: a second run into the same directory is refused
+    assert main(["track-dataset", str(two_people), "--out", str(out)]) == 2
+    assert "already holds track recordings" in capsys.readouterr().err
     ds = SimDataset(out)
     files = ds.recordings("discrete", ("walking", "falling", "standing", "rising", "lying", "unlabelled"))
     assert len(files) == summary["recordings"] >= 1

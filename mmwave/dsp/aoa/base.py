@@ -94,6 +94,8 @@ class AngleEstimator:
     uses_snapshots = True
 
     def __init__(self, array: VirtualArray, *, max_peaks: int = 1, peak_threshold: float = 0.5):
+        if int(max_peaks) < 1:
+            raise ParameterError(f"max_peaks must be at least 1, found {max_peaks}")
         self.array = array
         self.max_peaks = int(max_peaks)
         self.peak_threshold = float(peak_threshold)

@@ -81,9 +81,15 @@ class FFTEstimator(AngleEstimator):
         self._grid = np.where(k < self.n_fft // 2, k, k - self.n_fft) / (self.n_fft * array.electrical_pitch)
         # the fast path's table (estimate_arrays): each row's DFT matrix (its elements at
         # grid positions m: X[f] = sum_m x_m exp(-2 pi j m f / n_fft), np.fft.fft's sign
-        # and scale)
+        # and scale). Elements sharing a position (a TX repeated in the frame) count
+        # once, the last, as _spectra's grid assignment has it
         f = np.arange(self.n_fft)
-        self._row_dft = [np.exp(-2j * np.pi * np.outer(m, f) / self.n_fft) for m in self._row_m]
+        self._row_dft = []
+        for i, (idx, m) in enumerate(zip(self._row_idx, self._row_m)):
+            last = np.sort(len(m) - 1 - np.unique(m[::-1], return_index=True)[1])
+            self._row_idx[i] = idx[last]
+            self._row_m[i] = m[last]
+            self._row_dft.append(np.exp(-2j * np.pi * np.outer(m[last], f) / self.n_fft))
 
     def _spectra(self, v):
         """Summed row power spectra of cells ``v`` (n, virtual) -> (n, n_fft)."""
