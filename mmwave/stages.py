@@ -374,33 +374,43 @@ class Angles:
         t = self._tables
         return self.range_axis[r] + dr * t["step_r"], self.velocity_axis[k] + dk * t["step_v"], dk
 
-    def _points(self, rf, dl, power, cells: Cells) -> list[PointCloud]:
-        F = power.shape[0]
+    def _cells(self, power, cells: Cells, v_cells):
+        """What both paths do per detection: range and velocity refined, the SNR, the
+        Doppler wrap chosen (``extended_velocity``) and TDM compensation at the refined
+        bin of the cells' virtual-array vectors ``v_cells`` (n, tx, rx). Returns (range
+        m, velocity m/s, SNR dB, compensated vectors (n, tx * rx), ambiguous, the
+        compensation per TX slot (n, tx))."""
+        cfg, n_fft, t = self.config, self.n_doppler_fft, self._tables
         f_idx, k_idx, r_idx, noise = cells
-        if len(f_idx) == 0:
-            return [PointCloud.empty() for _ in range(F)]
-        cfg, n_fft = self.config, self.n_doppler_fft
+        n = len(f_idx)
         rng_m, vel, dk = self.refine(power, f_idx, k_idx, r_idx)
         with np.errstate(divide="ignore", invalid="ignore"):
             snr = 10 * np.log10(power[f_idx, k_idx, r_idx] / noise)
         # TDM compensation at the refined Doppler (a bin centre leaves up to half a bin
         # of phase error on the last slot, ~0.5 degree of elevation on an xWR18xx)
-        k_raw = (k_idx - n_fft // 2) % n_fft  # unshifted bin
-        v_cells = dl[f_idx, :, :, r_idx, k_raw]  # (n, tx, rx)
-        kk = doppler_bin_signed(n_fft)[k_idx] + dk
-        ambiguous = np.zeros(len(k_idx), bool)
+        kk = t["signed"][k_idx] + dk
+        ambiguous = np.zeros(n, bool)
         if self._ext:
-            wrap, ratio, v_cells = disambiguate_velocity(v_cells, kk, cfg, self._tables["array"], n_fft=n_fft)
-            vel = vel + wrap * n_fft * self._tables["step_v"]
+            wrap, ratio, v_cells = disambiguate_velocity(v_cells, kk, cfg, t["array"], n_fft=n_fft)
+            vel = vel + wrap * n_fft * t["step_v"]
             ambiguous = ratio >= self.ambiguity_ratio
-            comp = np.exp(-1j * tdm_phase(cfg, kk + wrap * n_fft, n_fft))
+            comp = np.exp(-1j * tdm_phase(cfg, kk + wrap * n_fft, n_fft, slot_ratio=t["slot_ratio"]))
         elif self.tdm_compensation:
-            comp = np.exp(-1j * tdm_phase(cfg, kk, n_fft))
+            comp = np.exp(-1j * tdm_phase(cfg, kk, n_fft, slot_ratio=t["slot_ratio"]))
             v_cells = v_cells * comp[:, :, None]
         else:
-            comp = np.ones((len(k_idx), cfg.n_tx), complex)
-        V = cfg.n_tx * cfg.n_rx
-        v_cells = v_cells.reshape(len(f_idx), V)
+            comp = np.ones((n, cfg.n_tx), complex)
+        return rng_m, vel, snr, v_cells.reshape(n, -1), ambiguous, comp
+
+    def _points(self, rf, dl, power, cells: Cells) -> list[PointCloud]:
+        F = power.shape[0]
+        f_idx, k_idx, r_idx, _ = cells
+        if len(f_idx) == 0:
+            return [PointCloud.empty() for _ in range(F)]
+        n_fft = self.n_doppler_fft
+        k_raw = (k_idx - n_fft // 2) % n_fft  # unshifted bin
+        rng_m, vel, snr, v_cells, ambiguous, comp = self._cells(power, cells, dl[f_idx, :, :, r_idx, k_raw])
+        V = v_cells.shape[1]
         snaps = None
         if getattr(self.estimator, "uses_snapshots", False):
             snaps = []
@@ -427,31 +437,20 @@ class Angles:
 
     def _points_fast(self, power, spectra, cells: Cells) -> list[PointCloud]:
         """:meth:`_points` from the fused stage's outputs: the cells' virtual-array vectors
-        gathered from ``spectra`` (frame, tx, rx, doppler unshifted, range), refinement,
-        SNR and TDM compensation vectorized over every detection of every frame, the
-        estimator's own fast path (one numba kernel), and the points as column slices of
-        one table (:func:`_point_table`). The per-cell work is a few dozen numpy calls
-        over all cells, not a kernel: a numba kernel of it cost more to compile cold
+        gathered from ``spectra`` (frame, tx, rx, doppler unshifted, range), the per-cell
+        work of both paths (:meth:`_cells`, vectorized over every detection of every
+        frame), the estimator's own fast path (one numba kernel), and the points as column
+        slices of one table (:func:`_point_table`). The per-cell work is a few dozen numpy
+        calls over all cells, not a kernel: a numba kernel of it cost more to compile cold
         (0.6 s) than it saved a frame (tens of microseconds)."""
         F = power.shape[0]
-        f_idx, k_idx, r_idx, noise = cells
-        n = len(f_idx)
-        if n == 0:
+        f_idx, k_idx, r_idx, _ = cells
+        if len(f_idx) == 0:
             return [PointCloud.empty() for _ in range(F)]
-        cfg, n_fft, t = self.config, self.n_doppler_fft, self._tables
-        rng_m, vel, dk = self.refine(power, f_idx, k_idx, r_idx)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            snr = 10 * np.log10(power[f_idx, k_idx, r_idx] / noise)
-        v_cells = spectra[f_idx, :, :, (k_idx - n_fft // 2) % n_fft, r_idx]  # (n, tx, rx), unshifted bin
-        kk = t["signed"][k_idx] + dk
-        ambiguous = np.zeros(n, bool)
-        if self._ext:
-            wrap, ratio, v_cells = disambiguate_velocity(v_cells, kk, cfg, t["array"], n_fft=n_fft)
-            vel = vel + wrap * n_fft * t["step_v"]
-            ambiguous = ratio >= self.ambiguity_ratio
-        elif self.tdm_compensation:  # tdm_phase's formula, its slot ratios computed once
-            v_cells = v_cells * np.exp(-2j * np.pi * np.outer(kk / n_fft, t["slot_ratio"]))[:, :, None]
-        cell, az, el, rel = self.estimator.estimate_arrays(v_cells.reshape(n, -1))
+        n_fft = self.n_doppler_fft
+        rng_m, vel, snr, v_cells, ambiguous, _ = self._cells(
+            power, cells, spectra[f_idx, :, :, (k_idx - n_fft // 2) % n_fft, r_idx])
+        cell, az, el, rel = self.estimator.estimate_arrays(v_cells)
         return _point_table(F, f_idx[cell], rng_m[cell], vel[cell], az, el, snr[cell] + 10 * np.log10(
             np.maximum(rel, 1e-12)), r_idx[cell], k_idx[cell], ambiguous[cell], self.aoa_fov_deg)
 

@@ -35,7 +35,7 @@ def slot_offsets_s(config: RadarConfig) -> np.ndarray:
     return ramp + (idle_var - idle_var[0]) + (adc_var - adc_var[0])
 
 
-def tdm_phase(config: RadarConfig, doppler_bins, n_fft: int | None = None) -> np.ndarray:
+def tdm_phase(config: RadarConfig, doppler_bins, n_fft: int | None = None, *, slot_ratio=None) -> np.ndarray:
     """Phase a target in each Doppler bin picks up in each TX slot: ``2 pi (k / n_fft)
     (dT_slot / T_loop)`` with k the signed bin and dT the slot's delay after slot 0.
 
@@ -43,10 +43,13 @@ def tdm_phase(config: RadarConfig, doppler_bins, n_fft: int | None = None) -> np
     ``max_velocity_mps`` the Doppler bin is aliased by ``m`` periods and the true phase
     differs by ``2 pi m dT_slot / T_loop`` (2 pi m / n_tx per slot for equal chirps): TDM
     compensation cannot see that ambiguity; only a velocity disambiguation can.
+    ``slot_ratio``: ``slot_offsets_s(config) / config.loop_time_s`` where known already.
     """
     n_fft = config.n_loops if n_fft is None else int(n_fft)
     k = np.asarray(doppler_bins, dtype=float)
-    return 2 * np.pi * (k[:, None] / n_fft) * (slot_offsets_s(config) / config.loop_time_s)[None, :]
+    if slot_ratio is None:  # (a stage calling this every frame passes its own, computed once)
+        slot_ratio = slot_offsets_s(config) / config.loop_time_s
+    return 2 * np.pi * (k[:, None] / n_fft) * np.asarray(slot_ratio, dtype=float)[None, :]
 
 
 def compensate_tdm_doppler(x: np.ndarray, config: RadarConfig, *, doppler_axis: int = -4,
