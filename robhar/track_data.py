@@ -159,6 +159,10 @@ def write_track_dataset(scene_dirs, out_dir, *, mounting=None, params=None, max_
 
     out = Path(out_dir)
     scene_dirs = [Path(d) for d in scene_dirs]
+    for d in scene_dirs:  # all checked before the first is processed
+        missing = [f for f in ("scene.bin", "scene.cfg", "truth.json") if not (d / f).is_file()]
+        if missing:
+            raise DataError(f"{d}: not a robhar simulate-scene directory (no {', '.join(missing)})")
     names = [d.name for d in scene_dirs]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:  # recordings are named by the scene directory's name

@@ -88,6 +88,9 @@ def test_track_dataset_command_and_a_recipe_of_two_roots(two_people, tmp_path, c
     assert main(["track-dataset", str(two_people), "--out", str(out), "--min-frames", "15"]) == 0
     assert "track recordings" in capsys.readouterr().out
     summary = json.loads((out / "tracks.json").read_text())
+    assert main(["track-dataset", str(two_people), str(tmp_path / "nowhere"), "--out", str(tmp_path / "t2")]) == 2
+    assert "nowhere: not a robhar simulate-scene directory (no scene.bin, scene.cfg, truth.json)" in \
+        capsys.readouterr().err and not (tmp_path / "t2").exists()
     # nothing is overwritten: a second run into the same directory is refused
     assert main(["track-dataset", str(two_people), "--out", str(out)]) == 2
     assert "already holds track recordings" in capsys.readouterr().err
